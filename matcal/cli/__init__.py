@@ -20,7 +20,7 @@ from ..errors import MatcalError
 __all__ = ["main", "build_parser"]
 
 #: command-group modules, in help order; a missing one is skipped.
-GROUPS = ("simulate", "synth", "fit", "plan", "report", "fsi", "demo")
+GROUPS = ("simulate", "synth", "fit_modulus", "fit_damping", "plan", "report", "fsi", "demo")
 
 
 class _Parser(argparse.ArgumentParser):
