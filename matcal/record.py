@@ -48,7 +48,7 @@ from .specimen import Specimen
 __all__ = [
     "SCHEMA", "EFFECT_NAMES", "DAMPING_MODELS", "PARAMETER_UNITS", "SERIES_KEYS",
     "build_record", "validate_record", "write_record", "load_record",
-    "record_to_json", "sha256_file", "camera_block", "downsample_series",
+    "record_to_json", "sha256_file", "parameters_from_fit", "fit_from_fit", "camera_block", "downsample_series",
     "RecordMaterial", "material_from_record",
 ]
 
@@ -120,9 +120,14 @@ def build_record(specimen: Specimen | Mapping | Iterable | None, test: str, mode
         with ``.value/.stderr/.ci95/.unit`` attributes, or ``name -> float``
         (a fixed, not fitted, value: stored with ``"fixed": true``). A missing
         ``ci95`` is ``value -/+ 1.96 stderr``; a missing unit is taken from
-        :data:`PARAMETER_UNITS`.
-    fit : dict
-        ``residual_rms_mm`` (mm or None), ``n_points`` (int), extra keys kept.
+        :data:`PARAMETER_UNITS`. A ``FitResult`` itself is accepted too
+        (:func:`parameters_from_fit`: adds budget and identifiability). Extra
+        keys per parameter are kept; the report reads ``budget``
+        (``{input: {"share": 0-1, ...}}`` or ``{input: share}``).
+    fit : dict or FitResult
+        ``residual_rms_mm`` (mm or None), ``n_points`` (int), extra keys kept
+        (the report prints ``noise_mm`` and ``warnings``); a FitResult goes
+        through :func:`fit_from_fit`.
     measurement : dict
         ``scale_mm_per_px``, ``period_s``, ``damping_ratio`` (missing -> None),
         optional ``backbone`` ``{"amplitude", "frequency_hz", "damping_ratio"}``.
@@ -146,6 +151,10 @@ def build_record(specimen: Specimen | Mapping | Iterable | None, test: str, mode
     """
     specs = _specimen_dicts(specimen)
     diag = None if diagnosis is None else _plain(diagnosis)
+    if hasattr(parameters, "to_record_parameters"):
+        parameters = parameters_from_fit(parameters)
+    if hasattr(fit, "to_record_parameters"):
+        fit = fit_from_fit(fit)
     rec: dict[str, Any] = {
         "schema": SCHEMA,
         "specimen": specs[0] if specs else None,
@@ -171,6 +180,47 @@ def build_record(specimen: Specimen | Mapping | Iterable | None, test: str, mode
             raise InputError(f"calibration record: extras key '{k}' clashes with a required key")
         rec[k] = _plain(v)
     return validate_record(rec)
+
+
+def parameters_from_fit(result) -> dict:
+    """``result.to_record_parameters()`` plus each parameter's budget and identifiability.
+
+    ``result`` is a :class:`matcal.fit.result.FitResult`; adds
+    ``budget: {input: {"stderr", "share", "kind"}}`` (share of the variance,
+    0-1) and ``identifiability: {"sensitivity", "relative_stderr",
+    "max_correlation", "correlated_with", "determined"}`` to every varied
+    parameter.
+    """
+    out = _plain(result.to_record_parameters())
+    ident = result.identifiability
+    for name, terms in result.budget.items():
+        if name in out:
+            out[name]["budget"] = {k: {"stderr": _finite_or_none(t.stderr),
+                                       "share": _finite_or_none(t.share), "kind": t.kind}
+                                   for k, t in terms.items()}
+    for name, idf in ident.items():
+        if name in out:
+            out[name]["identifiability"] = {
+                "sensitivity": _finite_or_none(idf.sensitivity),
+                "relative_stderr": _finite_or_none(idf.relative_stderr),
+                "max_correlation": _finite_or_none(idf.max_correlation),
+                "correlated_with": idf.correlated_with, "determined": bool(idf.determined)}
+    return out
+
+
+def fit_from_fit(result) -> dict:
+    """The record's ``fit`` block from a FitResult: rms, n_points, dof, warnings.
+
+    ``residual_rms_mm`` is the residual RMS when the residual is in mm, else
+    null with ``residual_rms`` / ``residual_unit`` beside it.
+    """
+    rms = _finite_or_none(result.rms)
+    out = {"residual_rms_mm": rms if result.residual_unit == "mm" else None,
+           "n_points": int(result.n_points), "dof": int(result.dof),
+           "warnings": [str(w) for w in result.warnings]}
+    if result.residual_unit != "mm":
+        out.update(residual_rms=rms, residual_unit=result.residual_unit)
+    return out
 
 
 def sha256_file(path: str | Path, chunk: int = 1 << 20) -> str:
@@ -403,6 +453,12 @@ class _Checker:
             fixed = p.get("fixed", False)
             if not isinstance(fixed, bool):
                 self.fail(f"{key}.fixed", "must be true or false")
+            ident = p.get("identified", True)
+            if not isinstance(ident, bool):
+                self.fail(f"{key}.identified", "must be true or false")
+            if p.get("budget") is not None:
+                self.budget(p["budget"], f"{key}.budget")
+            fixed = fixed or not ident  # null stderr/ci95 allowed: not measured
             self.number(p["value"], f"{key}.value")
             self.string(p["unit"], f"{key}.unit")
             want = _expected_unit(name)
@@ -415,6 +471,13 @@ class _Checker:
             lo, hi = p["ci95"]
             if not lo <= p["value"] <= hi:
                 self.fail(f"{key}.ci95", f"must bracket the value: {lo} <= {p['value']} <= {hi}")
+
+    def budget(self, b, key):
+        self.table(b, key)
+        for name, term in b.items():
+            share = term.get("share") if isinstance(term, Mapping) else term
+            self.number(share, f"{key}.{name}" + (".share" if isinstance(term, Mapping) else ""),
+                        minimum=0)
 
     def fit(self, f):
         self.table(f, "fit")
@@ -579,6 +642,9 @@ def _parameter_block(name, p) -> dict:
     if not isinstance(p, Mapping):  # Parameter-like object
         p = {k: getattr(p, k) for k in ("value", "unit", "stderr", "ci95") if hasattr(p, k)}
     out = _plain(dict(p))
+    if isinstance(out.get("budget"), Mapping):
+        out["budget"] = {k: (t if isinstance(t, Mapping) else {"share": t})
+                         for k, t in out["budget"].items()}
     if not out.get("unit"):
         out["unit"] = _expected_unit(str(name)) or out.get("unit") or ""
     if out.get("ci95") is None and isinstance(out.get("stderr"), numbers.Real) \
@@ -607,6 +673,10 @@ def _nan_to_none(v):
     if isinstance(v, list):
         return [_nan_to_none(x) for x in v]
     return v if math.isfinite(v) else None
+
+
+def _finite_or_none(x):
+    return float(x) if x is not None and math.isfinite(x) else None
 
 
 def _plain(v):

@@ -301,3 +301,38 @@ def test_material_from_measurement_only_refused():
     del rec["parameters"]["E"]
     with pytest.raises(InputError, match="no parameters.E"):
         material_from_record(rec)
+
+
+# ------------------------------------------------------------------ from a FitResult
+def test_build_from_fit_result():
+    from matcal.fit.result import Parameter, least_squares_fit
+    rng = np.random.default_rng(1)
+    t = np.linspace(0, 1, 200)
+    y = 2.0 * t + 0.5 + rng.normal(0, 0.01, t.size)
+    res = least_squares_fit(lambda p: p[0] * t + p[1] - y,
+                            [Parameter("E", 1.0, unit="Pa"), Parameter("b", 0.0, unit="mm")])
+    res = res.with_input_uncertainty("thickness", {"E": 1.0}, 0.05, "mm")
+    rec = sag_record(parameters=res, fit=res)
+    E = rec["parameters"]["E"]
+    assert E["value"] == pytest.approx(res.value("E")) and E["stderr"] == pytest.approx(res.stderr("E"))
+    shares = {k: v["share"] for k, v in E["budget"].items()}
+    assert set(shares) == {"statistical", "thickness"} and sum(shares.values()) == pytest.approx(1.0)
+    assert shares["thickness"] > 0.9  # 0.05 vs a ~1e-3 statistical stderr
+    assert E["identifiability"]["determined"] in (True, False)
+    assert rec["fit"]["n_points"] == 200
+
+
+def test_undetermined_parameter_may_have_null_stderr():
+    rec = decay_record()
+    rec["parameters"]["beta"].update(stderr=None, ci95=None, identified=False)
+    validate_record(rec)
+    rec["parameters"]["beta"]["identified"] = True
+    with pytest.raises(InputError, match="parameters.beta.stderr must be a number"):
+        validate_record(rec)
+
+
+def test_bad_budget_share():
+    rec = sag_record()
+    rec["parameters"]["E"]["budget"]["thickness"]["share"] = "most"
+    with pytest.raises(InputError, match="parameters.E.budget.thickness.share must be a number"):
+        validate_record(rec)
