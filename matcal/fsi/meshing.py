@@ -1,0 +1,319 @@
+"""Triangle meshes for the FSI cases, generated with gmsh (headless).
+
+Every generator returns a :class:`TaggedMesh`: a scikit-fem ``MeshTri`` in
+metres with named subdomains (``"fluid"``, and ``"solid"`` for FSI cases) and
+named boundaries, plus named mesh vertices (``"A"``: the benchmark's tip point).
+gmsh is driven through its Python API with ``General.Terminal = 0``; nodes and
+elements are read back from the API (no file round trip).
+
+Boundary names
+--------------
+``dfg_channel``:  inlet, outlet, walls, cylinder.
+``turek_hron``:   inlet, outlet, walls, cylinder (fluid side), interface
+                  (fluid-flag), clamp (flag-cylinder).
+``fin_tank``:     walls, open (the far end of the tank, traction-free), connector (fluid-connector), interface (fluid-fin),
+                  clamp (fin-connector).
+"""
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import InputError
+
+__all__ = ["TaggedMesh", "dfg_channel", "turek_hron", "fin_tank", "FinGeometry"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class TaggedMesh:
+    """A scikit-fem mesh with named parts.
+
+    Attributes
+    ----------
+    mesh : skfem.MeshTri
+        Vertices in metres; ``mesh.subdomains`` and ``mesh.boundaries`` named.
+    points : dict of str -> int
+        Named vertex indices (e.g. ``"A"``, the flag tip).
+    info : dict
+        Generation parameters (element sizes in m).
+    """
+
+    mesh: object
+    points: dict = field(default_factory=dict)
+    info: dict = field(default_factory=dict)
+
+
+class _Gmsh:
+    """Context manager: an initialised, silent gmsh session."""
+
+    def __enter__(self):
+        import gmsh
+
+        gmsh.initialize(readConfigFiles=False)
+        gmsh.option.setNumber("General.Terminal", 0)
+        gmsh.option.setNumber("General.NumThreads", 1)
+        self.gmsh = gmsh
+        return gmsh
+
+    def __exit__(self, *exc):
+        self.gmsh.finalize()
+        return False
+
+
+def _curves_where(gmsh, test) -> list[int]:
+    """Tags of model curves whose centre of mass satisfies ``test(x, y)``."""
+    tags = []
+    for dim, tag in gmsh.model.getEntities(1):
+        x, y, _ = gmsh.model.occ.getCenterOfMass(dim, tag)
+        if test(x, y):
+            tags.append(tag)
+    return tags
+
+
+def _size_field(gmsh, near_curves, h_near, h_far, d0, d1, box=None):
+    """Distance/threshold size field around ``near_curves`` (plus an optional box)."""
+    f = gmsh.model.mesh.field
+    dist = f.add("Distance")
+    f.setNumbers(dist, "CurvesList", near_curves)
+    f.setNumber(dist, "Sampling", 200)
+    thr = f.add("Threshold")
+    f.setNumber(thr, "InField", dist)
+    f.setNumber(thr, "SizeMin", h_near)
+    f.setNumber(thr, "SizeMax", h_far)
+    f.setNumber(thr, "DistMin", d0)
+    f.setNumber(thr, "DistMax", d1)
+    fields = [thr]
+    if box is not None:
+        b = f.add("Box")
+        (x0, x1, y0, y1, hb) = box
+        for k, v in dict(VIn=hb, VOut=h_far, XMin=x0, XMax=x1, YMin=y0, YMax=y1).items():
+            f.setNumber(b, k, v)
+        fields.append(b)
+    mn = f.add("Min")
+    f.setNumbers(mn, "FieldsList", fields)
+    f.setAsBackgroundMesh(mn)
+    gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
+    gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)
+    gmsh.option.setNumber("Mesh.MeshSizeFromCurvature", 0)
+
+
+def _extract(gmsh, surfaces: dict, curves: dict, points: dict) -> TaggedMesh:
+    """Read the generated mesh back into a skfem MeshTri with tags."""
+    from skfem import MeshTri
+
+    gmsh.model.mesh.generate(2)
+    tags, xyz, _ = gmsh.model.mesh.getNodes()
+    order = np.argsort(tags)
+    tags = tags[order]
+    xyz = xyz.reshape(-1, 3)[order]
+    index = np.full(int(tags.max()) + 1, -1, dtype=np.int64)
+    index[tags] = np.arange(len(tags))
+    tris, sub = [], {}
+    n = 0
+    for name, ents in surfaces.items():
+        block = []
+        for e in ents:
+            types, _, nodes = gmsh.model.mesh.getElements(2, e)
+            for ty, nd in zip(types, nodes):
+                if ty != 2:
+                    raise InputError(f"gmsh produced element type {ty}, expected triangles")
+                block.append(index[nd.astype(np.int64)].reshape(-1, 3))
+        block = np.vstack(block)
+        sub[name] = np.arange(n, n + len(block))
+        n += len(block)
+        tris.append(block)
+    t = np.vstack(tris).T
+    used = np.unique(t)
+    remap = np.full(len(xyz), -1, dtype=np.int64)
+    remap[used] = np.arange(len(used))
+    p = xyz[used, :2].T.copy()
+    mesh = MeshTri(np.ascontiguousarray(p), np.ascontiguousarray(remap[t]))
+    fkey = {}
+    f = mesh.facets
+    keys = np.minimum(f[0], f[1]) * mesh.nvertices + np.maximum(f[0], f[1])
+    lookup = dict(zip(keys.tolist(), range(f.shape[1])))
+    bnd = {}
+    for name, ents in curves.items():
+        idx = []
+        for e in ents:
+            _, _, nodes = gmsh.model.mesh.getElements(1, e)
+            for nd in nodes:
+                seg = remap[index[nd.astype(np.int64)]].reshape(-1, 2)
+                seg = seg[(seg >= 0).all(axis=1)]  # skip curves left over by boolean ops
+                k = np.minimum(seg[:, 0], seg[:, 1]) * mesh.nvertices + np.maximum(seg[:, 0], seg[:, 1])
+                idx.extend(lookup[int(kk)] for kk in k if int(kk) in lookup)
+        bnd[name] = np.unique(np.asarray(idx, dtype=np.int64))
+        fkey[name] = len(idx)
+    named = {}
+    for name, xy in points.items():
+        d = np.hypot(mesh.p[0] - xy[0], mesh.p[1] - xy[1])
+        named[name] = int(np.argmin(d))
+    mesh = mesh.with_boundaries(bnd).with_subdomains(sub)
+    return TaggedMesh(mesh=mesh, points=named)
+
+
+def dfg_channel(h_cyl: float = 0.006, h_far: float = 0.04) -> TaggedMesh:
+    """DFG 2D-1 channel: 2.2 x 0.41 m, cylinder r = 0.05 m at (0.2, 0.2).
+
+    Parameters
+    ----------
+    h_cyl, h_far : float, m
+        Element size on the cylinder and far from it.
+    """
+    with _Gmsh() as gmsh:
+        gmsh.model.add("dfg")
+        occ = gmsh.model.occ
+        rect = occ.addRectangle(0.0, 0.0, 0.0, 2.2, 0.41)
+        disk = occ.addDisk(0.2, 0.2, 0.0, 0.05, 0.05)
+        (surf,), _ = occ.cut([(2, rect)], [(2, disk)])
+        occ.synchronize()
+        cyl = _curves_where(gmsh, lambda x, y: abs(x - 0.2) < 0.06 and abs(y - 0.2) < 0.06)
+        _size_field(gmsh, cyl, h_cyl, h_far, 0.02, 0.4, box=(0.1, 1.0, 0.1, 0.3, min(2.5 * h_cyl, h_far)))
+        tm = _extract(
+            gmsh, {"fluid": [surf[1]]},
+            {"inlet": _curves_where(gmsh, lambda x, y: x < 1e-9),
+             "outlet": _curves_where(gmsh, lambda x, y: x > 2.2 - 1e-9),
+             "walls": _curves_where(gmsh, lambda x, y: y < 1e-9 or y > 0.41 - 1e-9),
+             "cylinder": cyl},
+            {"front": (0.15, 0.2), "back": (0.25, 0.2)})
+    return TaggedMesh(tm.mesh, tm.points, {"h_cyl": h_cyl, "h_far": h_far})
+
+
+def turek_hron(h_solid: float = 0.005, h_fluid: float = 0.04, h_near: float | None = None) -> TaggedMesh:
+    """Turek-Hron FSI channel 2.5 x 0.41 m, cylinder + elastic flag 0.35 x 0.02 m.
+
+    Subdomains ``fluid`` and ``solid`` (the flag); point ``A`` = (0.6, 0.2).
+
+    Parameters
+    ----------
+    h_solid : float, m
+        Element size on the flag and the cylinder.
+    h_fluid : float, m
+        Far-field fluid element size.
+    h_near : float, m, optional
+        Size in the wake box behind the flag (default 2·h_solid).
+    """
+    h_near = 2.0 * h_solid if h_near is None else h_near
+    x0 = 0.2 + np.sqrt(0.05 ** 2 - 0.01 ** 2)
+    with _Gmsh() as gmsh:
+        gmsh.model.add("turek_hron")
+        occ = gmsh.model.occ
+        rect = occ.addRectangle(0.0, 0.0, 0.0, 2.5, 0.41)
+        disk = occ.addDisk(0.2, 0.2, 0.0, 0.05, 0.05)
+        pts = [occ.addPoint(*xy, 0.0) for xy in
+               [(0.19, 0.19), (0.6, 0.19), (0.6, 0.2), (0.6, 0.21), (0.19, 0.21)]]
+        lines = [occ.addLine(pts[i], pts[(i + 1) % 5]) for i in range(5)]
+        flag = occ.addPlaneSurface([occ.addCurveLoop(lines)])
+        (fl,), _ = occ.cut([(2, flag)], [(2, disk)], removeTool=False)
+        (fluid,), _ = occ.cut([(2, rect)], [(2, disk), fl], removeTool=False, removeObject=True)
+        occ.remove([(2, disk)], recursive=True)
+        occ.fragment([fluid], [fl])
+        occ.synchronize()
+        surfs = [t for _, t in gmsh.model.getEntities(2)]
+        com = {s: occ.getCenterOfMass(2, s) for s in surfs}
+        solid = [s for s in surfs if 0.24 < com[s][0] < 0.6 and abs(com[s][1] - 0.2) < 0.011]
+        fluid_s = [s for s in surfs if s not in solid]
+        on_cyl = lambda x, y: np.hypot(x - 0.2, y - 0.2) < 0.0501  # noqa: E731  (arc centres of mass)
+        clamp = _curves_where(gmsh, lambda x, y: on_cyl(x, y) and x > 0.245 and abs(y - 0.2) < 0.011)
+        cyl = [c for c in _curves_where(gmsh, on_cyl) if c not in clamp]
+        iface = _curves_where(gmsh, lambda x, y: (x0 - 1e-6 < x < 0.6 + 1e-9 and abs(abs(y - 0.2) - 0.01) < 1e-9)
+                              or (abs(x - 0.6) < 1e-9 and abs(y - 0.2) < 0.0101))
+        _size_field(gmsh, cyl + clamp + iface, h_solid, h_fluid, 0.01, 0.3,
+                    box=(0.15, 1.2, 0.1, 0.31, h_near))
+        tm = _extract(
+            gmsh, {"fluid": fluid_s, "solid": solid},
+            {"inlet": _curves_where(gmsh, lambda x, y: x < 1e-9),
+             "outlet": _curves_where(gmsh, lambda x, y: x > 2.5 - 1e-9),
+             "walls": _curves_where(gmsh, lambda x, y: y < 1e-9 or y > 0.41 - 1e-9),
+             "cylinder": cyl, "interface": iface, "clamp": clamp},
+            {"A": (0.6, 0.2), "front": (0.15, 0.2)})
+    return TaggedMesh(tm.mesh, tm.points, {"h_solid": h_solid, "h_fluid": h_fluid, "h_near": h_near})
+
+
+@dataclass(frozen=True)
+class FinGeometry:
+    """The flapping-fin tank, in metres (planar, horizontal plane).
+
+    Lab frame: origin at the clamp edge on the fin's mid-line at rest, x along
+    the fin towards its free end.
+
+    Attributes
+    ----------
+    free_length : float, m
+        Fin length outside the connector (105 mm strip minus the clamped part).
+    thickness : float, m
+    clamp_length : float, m
+        Length held between the rigid connectors (modelled as rigid).
+    connector_thickness : float, m
+        Overall width of the connector block (two tongue depressors + fin).
+    axis : (2,) tuple, m
+        Servo rotation axis in the lab frame.
+    tank : (4,) tuple, m
+        x0, x1, y0, y1 of the tank region.
+    """
+
+    free_length: float = 0.090
+    thickness: float = 0.002
+    clamp_length: float = 0.015
+    connector_thickness: float = 0.006
+    axis: tuple = (-0.015, 0.0)
+    tank: tuple = (-0.12, 0.30, -0.16, 0.16)
+
+
+def fin_tank(geom: FinGeometry = FinGeometry(), h_fin: float = 0.001, h_far: float = 0.02,
+             h_wake: float | None = None) -> TaggedMesh:
+    """Tank with a rigid connector block and the elastic fin attached to it.
+
+    Parameters
+    ----------
+    geom : FinGeometry
+    h_fin : float, m
+        Element size on the fin (the fin gets about thickness/h_fin elements
+        across).
+    h_far : float, m
+        Far-field size.
+    h_wake : float, m, optional
+        Size in the box around the fin's swept region (default 2·h_fin).
+    """
+    g = geom
+    if g.free_length <= 0 or g.thickness <= 0 or g.connector_thickness <= g.thickness:
+        raise InputError("fin geometry: need free_length > 0 and connector thicker than the fin")
+    h_wake = 2.5 * h_fin if h_wake is None else h_wake
+    L, t2, c2 = g.free_length, g.thickness / 2, g.connector_thickness / 2
+    with _Gmsh() as gmsh:
+        gmsh.model.add("fin")
+        occ = gmsh.model.occ
+        x0, x1, y0, y1 = g.tank
+        tank = occ.addRectangle(x0, y0, 0.0, x1 - x0, y1 - y0)
+        conn = occ.addRectangle(-g.clamp_length - 0.005, -c2, 0.0, g.clamp_length + 0.005, 2 * c2)
+        pts = [occ.addPoint(*xy, 0.0) for xy in [(0, -t2), (L, -t2), (L, 0.0), (L, t2), (0, t2)]]
+        lines = [occ.addLine(pts[i], pts[(i + 1) % 5]) for i in range(5)]
+        fin = occ.addPlaneSurface([occ.addCurveLoop(lines)])
+        (fluid,), _ = occ.cut([(2, tank)], [(2, conn), (2, fin)], removeTool=False)
+        occ.remove([(2, conn)], recursive=True)
+        occ.fragment([fluid], [(2, fin)])
+        occ.synchronize()
+        surfs = [t for _, t in gmsh.model.getEntities(2)]
+        com = {s: occ.getCenterOfMass(2, s) for s in surfs}
+        solid = [s for s in surfs if 0 < com[s][0] < L and abs(com[s][1]) < t2 + 1e-9]
+        fluid_s = [s for s in surfs if s not in solid]
+        eps = 1e-9
+        clamp = _curves_where(gmsh, lambda x, y: abs(x) < eps and abs(y) < t2 + eps)
+        iface = _curves_where(gmsh, lambda x, y: (0 < x < L + eps and abs(abs(y) - t2) < eps)
+                              or (abs(x - L) < eps and abs(y) < t2 + eps))
+        connector = _curves_where(gmsh, lambda x, y: -g.clamp_length - 0.005 - eps < x < eps
+                                  and abs(y) < c2 + eps and not (abs(x) < eps and abs(y) < t2 + eps))
+        walls = _curves_where(gmsh, lambda x, y: min(abs(x - x0), abs(y - y0), abs(y - y1)) < eps)
+        opening = _curves_where(gmsh, lambda x, y: abs(x - x1) < eps)
+        reach = L * np.sin(np.radians(25)) + 0.01
+        _size_field(gmsh, iface + connector, h_fin, h_far, 0.003, 0.12,
+                    box=(-0.01, L + 0.06, -reach, reach, h_wake))
+        tm = _extract(gmsh, {"fluid": fluid_s, "solid": solid},
+                      {"walls": walls, "open": opening, "connector": connector, "interface": iface, "clamp": clamp},
+                      {"A": (L, 0.0)})
+    return TaggedMesh(tm.mesh, tm.points, {"h_fin": h_fin, "h_far": h_far, "h_wake": h_wake,
+                                           "geometry": g})
