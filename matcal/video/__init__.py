@@ -1,0 +1,10 @@
+"""Measurement from video: frames, graph-paper camera model, strip centerline, tip trace.
+
+``cv2`` is imported only inside the functions that need it.
+
+>>> from matcal.video import open_media, calibrate_grid, measure_strip, track_tip  # doctest: +SKIP
+"""
+from .io import Frame, MediaReader, open_media
+from .grid import CameraModel, calibrate_grid
+
+__all__ = ["Frame", "MediaReader", "open_media", "CameraModel", "calibrate_grid"]
