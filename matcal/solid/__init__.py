@@ -1,0 +1,32 @@
+"""matcal.solid — large-deformation finite-element model of a clamped strip (scikit-fem).
+
+Static (this package's core) plus, when present, modal and transient analysis
+built on the same :class:`StripModel`. See docs/solid.md and docs/internals.md.
+"""
+from __future__ import annotations
+
+from importlib import import_module
+
+from .materials import MATERIALS, make_law, neo_hookean, saint_venant_kirchhoff, unit_constants
+from .mesh import StripMesh, strip_mesh
+from .model import FORMULATIONS, ORIENTATIONS, State, StripModel
+from .static import StaticResult, newton, solve_static
+
+__all__ = ["StripModel", "State", "StaticResult", "solve_static", "newton", "StripMesh",
+           "strip_mesh", "neo_hookean", "saint_venant_kirchhoff", "unit_constants",
+           "make_law", "MATERIALS", "FORMULATIONS", "ORIENTATIONS"]
+
+# Names provided by sibling modules (modal, transient, damping); imported on
+# first access so that this package imports even while they are being built.
+_LAZY = {
+    "modal_analysis": "modal", "ModalResult": "modal",
+    "simulate_decay": "transient", "DecayResult": "transient",
+    "Rayleigh": "damping", "KelvinVoigt": "damping", "Maxwell": "damping",
+}
+
+
+def __getattr__(name):
+    mod = _LAZY.get(name)
+    if mod is None:
+        raise AttributeError(f"module 'matcal.solid' has no attribute {name!r}")
+    return getattr(import_module(f".{mod}", __name__), name)

@@ -1,0 +1,166 @@
+"""Weak forms of the total-Lagrangian strip: residual and split tangent.
+
+Unknowns: displacement ``u`` (vector, m) and, in the mixed formulation, the
+volumetric multiplier ``p`` (per unit E, see :mod:`matcal.solid.materials`).
+With ``dE(v) = sym(F^T grad v)`` the weak forms are
+
+* residual, displacement rows:  ``r_u(v) = ∫ S : dE(v) w dX``
+* residual, pressure rows:      ``r_p(q) = ∫ (g(C) - p/lam) q w dX``
+* material tangent:             ``K_mat(du, v) = ∫ dE(v) : dS[dE(du)] w dX``
+  (+ ``lam (G:dE(v)) (G:dE(du))`` in the displacement-only formulation)
+* geometric (initial-stress) tangent: ``K_geo(du, v) = ∫ S : (grad v^T grad du) w dX``
+* coupling ``K_up(q, v) = ∫ q G : dE(v) w dX``, ``K_pp(q, r) = -∫ q r / lam w dX``
+
+with ``w = r`` in axisymmetry, else 1. The tangent of the full system is
+``K_mat + K_geo`` (the pressure blocks belong to ``K_mat``).
+
+Quadrature-point quantities (F, C^-1, S, ...) are computed once per state by
+:func:`point_fields` and handed to the forms as extra fields, so each form is a
+few tensor contractions.
+"""
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+from skfem import BilinearForm, LinearForm
+
+from .kinematics import det3, ddot, gradient3, identity3, inv3, mul, weight
+
+__all__ = ["point_fields", "make_forms", "mass_form", "body_force_form", "traction_form"]
+
+
+def point_fields(law, u_field, p_field, x, axisymmetric: bool, mixed: bool) -> dict:
+    """Kinematic and stress fields at the quadrature points of a state.
+
+    Parameters
+    ----------
+    law : NeoHookean or StVenantKirchhoff
+    u_field : DiscreteField
+        Interpolated displacement (value (2, nel, nqp), grad (2, 2, nel, nqp)), m.
+    p_field : (nel, nqp) ndarray or None
+        Interpolated pressure multiplier (mixed formulation), else None.
+    x : (2, nel, nqp) ndarray
+        Reference coordinates, m.
+
+    Returns
+    -------
+    dict with ``F``, ``S``, ``Cinv``, ``G`` (dg/dE) as (3, 3, nel, nqp) arrays and
+    ``p``, ``g``, ``J`` as (nel, nqp) arrays.
+    """
+    H = gradient3(u_field, x, axisymmetric)
+    F = identity3(H) + H
+    C = mul(np.swapaxes(F, 0, 1), F)
+    J = det3(F)
+    if np.any(J <= 0.0):
+        raise FloatingPointError("inverted element (J <= 0)")
+    Cinv = inv3(C)
+    g = law.constraint(C, J)
+    p = p_field if mixed else law.lam * g
+    return {"F": F, "S": law.stress(C, Cinv, p), "Cinv": Cinv,
+            "G": law.constraint_grad(C, Cinv), "p": p, "g": g, "J": J}
+
+
+def _dE(F, Gv):
+    """Variation of the Green strain, sym(F^T grad v)."""
+    A = mul(np.swapaxes(F, 0, 1), Gv)
+    return 0.5 * (A + np.swapaxes(A, 0, 1))
+
+
+def make_forms(law, axisymmetric: bool, mixed: bool) -> SimpleNamespace:
+    """Decorated forms of one law / kinematics / formulation.
+
+    The forms read the quadrature fields of :func:`point_fields` from the
+    keyword arguments ``F, S, Cinv, G, p, g`` given to ``asm``.
+
+    Returns
+    -------
+    SimpleNamespace with ``residual_u``, ``residual_p`` (LinearForm),
+    ``tangent_uu`` (material + geometric, one pass), ``material_uu``,
+    ``geometric_uu``, ``coupling_up``, ``pressure_pp`` (BilinearForm).
+    """
+    lam = law.lam
+
+    def grad_v(v, w):
+        return gradient3(v, w.x, axisymmetric)
+
+    def mat(Gu, Gv, w):
+        F = np.asarray(w["F"])
+        dEu, dEv = _dE(F, Gu), _dE(F, Gv)
+        k = ddot(dEv, law.dstress(np.asarray(w["Cinv"]), np.asarray(w["p"]), dEu))
+        if not mixed:
+            G = np.asarray(w["G"])
+            k = k + lam * ddot(G, dEu) * ddot(G, dEv)
+        return k
+
+    def geo(Gu, Gv, w):
+        return ddot(np.asarray(w["S"]), mul(np.swapaxes(Gv, 0, 1), Gu))
+
+    @LinearForm
+    def residual_u(v, w):
+        Gv = grad_v(v, w)
+        return ddot(np.asarray(w["S"]), _dE(np.asarray(w["F"]), Gv)) * weight(w.x, axisymmetric)
+
+    @LinearForm
+    def residual_p(q, w):
+        return (np.asarray(w["g"]) - np.asarray(w["p"]) / lam) * q * weight(w.x, axisymmetric)
+
+    @BilinearForm
+    def tangent_uu(u, v, w):
+        Gu, Gv = grad_v(u, w), grad_v(v, w)
+        return (mat(Gu, Gv, w) + geo(Gu, Gv, w)) * weight(w.x, axisymmetric)
+
+    @BilinearForm
+    def material_uu(u, v, w):
+        return mat(grad_v(u, w), grad_v(v, w), w) * weight(w.x, axisymmetric)
+
+    @BilinearForm
+    def geometric_uu(u, v, w):
+        return geo(grad_v(u, w), grad_v(v, w), w) * weight(w.x, axisymmetric)
+
+    @BilinearForm
+    def coupling_up(q, v, w):
+        dEv = _dE(np.asarray(w["F"]), grad_v(v, w))
+        return q * ddot(np.asarray(w["G"]), dEv) * weight(w.x, axisymmetric)
+
+    @BilinearForm
+    def pressure_pp(q, r, w):
+        return -q * r / lam * weight(w.x, axisymmetric)
+
+    return SimpleNamespace(residual_u=residual_u, residual_p=residual_p,
+                           tangent_uu=tangent_uu, material_uu=material_uu,
+                           geometric_uu=geometric_uu, coupling_up=coupling_up,
+                           pressure_pp=pressure_pp)
+
+
+def mass_form(rho: float, axisymmetric: bool) -> BilinearForm:
+    """Consistent mass ``∫ rho u·v w dX`` (kg per unit width, or per radian)."""
+
+    @BilinearForm
+    def mass(u, v, w):
+        u, v = np.asarray(u), np.asarray(v)
+        return rho * (u[0] * v[0] + u[1] * v[1]) * weight(w.x, axisymmetric)
+
+    return mass
+
+
+def body_force_form(axisymmetric: bool) -> LinearForm:
+    """Dead body load ``∫ b·v w dX``; pass ``b`` = (bx, by) force per volume, N/m^3."""
+
+    @LinearForm
+    def body(v, w):
+        v = np.asarray(v)
+        return (w["bx"] * v[0] + w["by"] * v[1]) * weight(w.x, axisymmetric)
+
+    return body
+
+
+def traction_form(axisymmetric: bool) -> LinearForm:
+    """Dead surface load ``∫ t·v w dA`` on a facet basis; ``t`` = (tx, ty), N/m^2."""
+
+    @LinearForm
+    def traction(v, w):
+        v = np.asarray(v)
+        return (w["tx"] * v[0] + w["ty"] * v[1]) * weight(w.x, axisymmetric)
+
+    return traction

@@ -1,0 +1,123 @@
+"""Structured quadratic mesh of the free part of a strip.
+
+The mesh covers the FREE length only: reference coordinates ``X`` from the
+clamp edge (``X = 0``, boundary ``"clamp"``, all displacements fixed) to the
+tip (``X = L``, boundary ``"tip"``), ``Y`` across the thickness with the
+mid-line at ``Y = 0``. The number of elements across the thickness is even,
+so the mid-line is a line of nodes and its deformed shape is read off the
+nodal displacements without interpolation error.
+
+Elements are 9-node biquadratic quadrilaterals (``MeshQuad2``), so an
+optional uniform initial curvature ``kappa0`` (1/m) maps the reference
+configuration exactly onto circular arcs (isoparametric geometry):
+``x = (R - Y) sin(X/R)``, ``y = R - (R - Y) cos(X/R)``, ``R = 1/kappa0``;
+``kappa0 > 0`` curls the strip toward +y of the model frame.
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+from skfem import MeshQuad1, MeshQuad2
+
+from ..errors import InputError
+
+__all__ = ["StripMesh", "strip_mesh", "default_divisions"]
+
+
+@dataclass(frozen=True)
+class StripMesh:
+    """A meshed strip.
+
+    Attributes
+    ----------
+    mesh : skfem.MeshQuad2
+        Boundaries ``"clamp"`` and ``"tip"``; coordinates in m (model frame).
+    length_m, thickness_m : float
+        Free length and thickness, m.
+    nx, ny : int
+        Elements along the length and across the thickness (ny even).
+    kappa0 : float
+        Initial (stress-free) curvature, 1/m.
+    s_m : (n,) ndarray
+        Reference arc length of the mid-line nodes from the clamp edge, m
+        (element vertices and edge midpoints, n = 2 nx + 1).
+    """
+
+    mesh: MeshQuad2
+    length_m: float
+    thickness_m: float
+    nx: int
+    ny: int
+    kappa0: float
+    s_m: np.ndarray
+
+    def reference_midline(self) -> np.ndarray:
+        """Undeformed mid-line at ``s_m``, (n, 2) ndarray, m (model frame)."""
+        return np.stack(_arc_map(self.s_m, np.zeros_like(self.s_m), self.kappa0), axis=1)
+
+
+def default_divisions(length_m: float, thickness_m: float,
+                      element_size_m: float | None = None, ny: int = 2) -> tuple[int, int]:
+    """Element counts ``(nx, ny)`` for an element length ``element_size_m``.
+
+    The default element length is twice the thickness (about 0.05 % tip error
+    on heavy-elastica strips with quadratic elements, see docs/solid.md).
+    """
+    if element_size_m is None:
+        element_size_m = 2.0 * thickness_m
+    if not element_size_m > 0:
+        raise InputError(f"element size must be > 0, got {element_size_m}")
+    nx = max(2, int(np.ceil(length_m / element_size_m - 1e-9)))
+    return nx, ny
+
+
+def strip_mesh(length_m: float, thickness_m: float, nx: int, ny: int = 2,
+               kappa0: float = 0.0) -> StripMesh:
+    """Mesh the free part of a strip.
+
+    Parameters
+    ----------
+    length_m, thickness_m : float
+        Free length and thickness, m (> 0).
+    nx : int
+        Elements along the length (>= 1).
+    ny : int
+        Elements across the thickness (even, >= 2).
+    kappa0 : float
+        Uniform initial curvature, 1/m; ``|kappa0| * length_m`` must stay
+        below pi and ``|kappa0| * thickness_m / 2`` below 1.
+
+    Returns
+    -------
+    StripMesh
+    """
+    if not (length_m > 0 and thickness_m > 0):
+        raise InputError(f"strip length and thickness must be > 0, got {length_m}, {thickness_m}")
+    if int(nx) < 1 or int(ny) < 2 or int(ny) % 2:
+        raise InputError(f"need nx >= 1 and an even ny >= 2 elements, got nx={nx}, ny={ny}")
+    if abs(kappa0) * length_m >= np.pi or abs(kappa0) * thickness_m / 2 >= 1.0:
+        raise InputError(f"initial curvature {kappa0} 1/m is too large for this strip")
+    nx, ny = int(nx), int(ny)
+    X = np.linspace(0.0, length_m, nx + 1)
+    Y = np.linspace(-thickness_m / 2, thickness_m / 2, ny + 1)
+    base = MeshQuad2.from_mesh(MeshQuad1.init_tensor(X, Y))
+    tol = 1e-9 * length_m
+    base = base.with_boundaries({
+        "clamp": lambda x: np.abs(x[0]) < tol,
+        "tip": lambda x: np.abs(x[0] - length_m) < tol,
+    })
+    if kappa0 != 0.0:
+        xs, ys = _arc_map(base.doflocs[0], base.doflocs[1], kappa0)
+        base = dataclasses.replace(base, doflocs=np.vstack([xs, ys]))
+    s = np.linspace(0.0, length_m, 2 * nx + 1)
+    return StripMesh(base, float(length_m), float(thickness_m), nx, ny, float(kappa0), s)
+
+
+def _arc_map(X, Y, kappa0):
+    """Map straight reference coordinates onto arcs of curvature kappa0."""
+    if kappa0 == 0.0:
+        return np.asarray(X, float), np.asarray(Y, float)
+    R = 1.0 / kappa0
+    return (R - Y) * np.sin(X / R), R - (R - Y) * np.cos(X / R)

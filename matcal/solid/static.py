@@ -1,0 +1,211 @@
+"""Static gravity equilibrium of a strip: Newton with adaptive load stepping, dx/dE.
+
+Example
+-------
+>>> from matcal.solid import StripModel, solve_static          # doctest: +SKIP
+>>> model = StripModel.from_specimen(spec)                     # doctest: +SKIP
+>>> st = solve_static(model, 1.0e6)                            # doctest: +SKIP
+>>> st.tip_mm, st.dtip_dE                                      # doctest: +SKIP
+
+The internal force is linear in E (``f(x; E) = E f(x; 1)``), so at an
+equilibrium ``E f(x; 1) = F`` the sensitivity follows from one back-solve
+with the converged tangent: ``dx/dE = -K^-1 f(x; 1) = -K^-1 F / E``.
+"""
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ConvergenceError, InputError
+from .model import State, StripModel
+
+__all__ = ["StaticResult", "solve_static", "newton"]
+
+log = logging.getLogger(__name__)
+
+_RTOL = 1e-7        # residual tolerance relative to the load
+_MAX_IT = 20        # Newton iterations per load step
+_MIN_STEP = 1e-4    # smallest load-fraction increment before giving up
+
+
+@dataclass(frozen=True)
+class StaticResult:
+    """Gravity (+ tip load) equilibrium of a strip.
+
+    Attributes
+    ----------
+    centerline_mm : (n, 2) ndarray, mm
+        Deformed mid-line, lab frame (docs/internals.md), at ``s_mm``.
+    s_mm : (n,) ndarray, mm
+        Undeformed arc length from the clamp edge.
+    tip_mm : (2,) ndarray, mm
+        Tip mid-line point, lab frame.
+    dcenterline_dE : (n, 2) ndarray, mm/Pa
+    dtip_dE : (2,) ndarray, mm/Pa
+    load_fraction : float
+        1.0 (a result is only returned when the full load converged).
+    n_newton : int
+        Newton iterations used in total (all load steps).
+    n_steps : int
+        Load steps taken.
+    E : float
+        Young's modulus, Pa.
+    state : State
+        Converged unknowns (warm start for a nearby E, prestress for modal analysis).
+    """
+
+    centerline_mm: np.ndarray
+    s_mm: np.ndarray
+    tip_mm: np.ndarray
+    dcenterline_dE: np.ndarray
+    dtip_dE: np.ndarray
+    load_fraction: float
+    n_newton: int
+    n_steps: int
+    E: float
+    state: State
+
+
+def newton(model: StripModel, state: State, E: float, load: np.ndarray,
+           max_it: int = _MAX_IT, rtol: float = _RTOL):
+    """Newton iterations for ``internal(x; E) = load`` from ``state``.
+
+    Returns
+    -------
+    (State, lu, n_it) on convergence, where ``lu`` factors the tangent at the
+    converged state (free dofs); ``None`` on divergence (non-finite values,
+    inverted elements, growing residual or ``max_it`` reached).
+    """
+    f = model.free_dofs
+    scale_u = max(np.linalg.norm(load[:model.n_u]), 1e-300)
+    scale_p = E * model.strip.length_m * model.strip.thickness_m / max(model.n_p, 1)
+    x = state.x
+    r0 = None
+    for it in range(max_it + 1):
+        st = model.state_from_x(x)
+        try:
+            fl = model.fields(st)
+        except FloatingPointError:
+            return None
+        r = (model.internal_force(st, E, fl) - load)[f]
+        nu_free = np.searchsorted(f, model.n_u)
+        err = max(np.linalg.norm(r[:nu_free]) / scale_u,
+                  np.linalg.norm(r[nu_free:]) / scale_p if model.n_p else 0.0)
+        if not np.isfinite(err) or (r0 is not None and err > 1e6 * max(r0, 1.0)):
+            return None
+        r0 = err if r0 is None else r0
+        lu = model.factor_free(model.tangent_total(st, E, fl))
+        log.debug("newton it=%d err=%.3e", it, err)
+        if err < rtol:
+            return st, lu, it
+        if it == max_it:
+            return None
+        x = x.copy()
+        x[f] -= lu.solve(r)
+    return None
+
+
+def solve_static(model: StripModel, E: float, gravity: float = 9.81,
+                 gravity_angle_rad: float = 0.0, tip_load_N=None, effects=None,
+                 warm: "StaticResult | State | None" = None) -> StaticResult:
+    """Equilibrium under self-weight (and an optional tip load) with dx/dE.
+
+    Parameters
+    ----------
+    model : StripModel
+    E : float
+        Young's modulus, Pa (> 0).
+    gravity : float
+        m/s^2, gravity ``g (sin a, -cos a)`` in the lab frame.
+    gravity_angle_rad : float
+        Tilt ``a`` of gravity from the lab -y axis (effect ``gravity_tilt``).
+    tip_load_N : (2,) array_like or None
+        Dead force on the tip face, lab frame, N (total over the width).
+    effects : mapping or None
+        ``{"gravity_tilt": rad}`` is added to ``gravity_angle_rad``; other
+        effects are handled by the caller's model (e.g. ``initial_curvature``
+        via ``StripModel.from_specimen(kappa0_per_m=...)``).
+    warm : StaticResult or State or None
+        Previous equilibrium (nearby E or load): Newton starts there at full load.
+
+    Returns
+    -------
+    StaticResult
+
+    Raises
+    ------
+    InputError
+        Non-positive E, negative gravity, unknown effect.
+    ConvergenceError
+        The load stepping stalled; the message gives the last converged load fraction.
+    """
+    E = _check_E(E)
+    if not (np.isfinite(gravity) and gravity >= 0):
+        raise InputError(f"gravity must be >= 0 m/s^2, got {gravity}")
+    angle = gravity_angle_rad + _effect_tilt(effects)
+    load = model.load_vector(gravity, angle, tip_load_N)
+    if not np.any(load):
+        st = model.zero_state()
+        return _result(model, st, E, model.factor_free(model.tangent_total(st, E)), load, 0, 0)
+    start = warm.state if isinstance(warm, StaticResult) else warm
+    if start is not None:
+        out = newton(model, start, E, load)
+        if out is not None:
+            return _result(model, out[0], E, out[1], load, out[2], 1)
+        log.info("warm start did not converge; load stepping from zero")
+    st, lu, n_it, n_steps = _load_stepping(model, E, load)
+    return _result(model, st, E, lu, load, n_it, n_steps)
+
+
+def _load_stepping(model, E, load):
+    """Adaptive load stepping on the load fraction: cut on failure, grow when easy."""
+    st, lf, step, n_it, n_steps, lu = model.zero_state(), 0.0, 1.0, 0, 0, None
+    while lf < 1.0:
+        target = min(1.0, lf + step)
+        out = newton(model, st, E, target * load)
+        if out is None:
+            step *= 0.5
+            log.debug("load step to %.4f failed; step -> %.2e", target, step)
+            if step < _MIN_STEP:
+                raise ConvergenceError(
+                    f"static solve did not converge (E={E:.4g} Pa); last converged load "
+                    f"fraction {lf:.4f}")
+            continue
+        st, lu, k = out
+        lf, n_it, n_steps = target, n_it + k, n_steps + 1
+        if k <= 4:
+            step *= 2.0
+    return st, lu, n_it, n_steps
+
+
+def _result(model, st, E, lu, load, n_it, n_steps) -> StaticResult:
+    dx = -model.solve_free(lu, load / E)
+    cl = model.centerline_mm(st)
+    dcl = model.midline_displacement_mm(dx)
+    return StaticResult(cl, model.s_mm, cl[-1].copy(), dcl, dcl[-1].copy(), 1.0,
+                        int(n_it), int(n_steps), float(E), st)
+
+
+def _check_E(E) -> float:
+    try:
+        E = float(E)
+    except (TypeError, ValueError):
+        raise InputError(f"E must be a number (Pa), got {E!r}") from None
+    if not (np.isfinite(E) and E > 0):
+        raise InputError(f"E must be > 0 Pa, got {E}")
+    return E
+
+
+def _effect_tilt(effects) -> float:
+    if not effects:
+        return 0.0
+    tilt = 0.0
+    for name, value in dict(effects).items():
+        if name == "gravity_tilt":
+            tilt += float(value)
+        else:
+            raise InputError(f"effect {name!r} is not applied by solve_static "
+                             "(supported: gravity_tilt)")
+    return tilt
