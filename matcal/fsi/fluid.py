@@ -120,8 +120,9 @@ def jacobian_forms(props: FluidProperties, dt: float | None, theta: float = 1.0)
 def residual_forms(props: FluidProperties, dt: float | None, theta: float = 1.0):
     """Linear forms of the residual.
 
-    Fields expected in ``w``: ``um``, ``wm``, ``v`` (new velocity), ``vo``
-    (old velocity; ignored when steady), ``p`` (pressure).
+    Fields expected in ``w``: ``um``, ``wm``, ``v`` (new velocity), ``vth``
+    (theta-weighted velocity, = v when steady), ``vo`` (old velocity; ignored
+    when steady), ``p`` (pressure).
 
     Returns
     -------
@@ -134,8 +135,7 @@ def residual_forms(props: FluidProperties, dt: float | None, theta: float = 1.0)
     @LinearForm
     def r_v(phi, w):
         Finv, J = ale_geometry(w)
-        v = w["v"]
-        vth = th * v + (1.0 - th) * w["vo"] if dt is not None else v
+        v, vth = w["v"], w["vth"]
         gv = _mm(grad(vth), Finv)
         gphi = _mm(grad(phi), Finv)
         conv = np.einsum("ij...,j...->i...", gv, vth - w["wm"])
@@ -260,7 +260,8 @@ def body_force(result: SteadyResult, props: FluidProperties, boundary: str) -> n
     bv, bp = result.basis_v, result.basis_p
     base = _zero_fields(bv, bv.N)
     r_v, _ = residual_forms(props, None)
-    R = r_v.assemble(bv, **dict(base, v=bv.interpolate(result.v), p=bp.interpolate(result.p)))
+    vf = bv.interpolate(result.v)
+    R = r_v.assemble(bv, **dict(base, v=vf, vth=vf, p=bp.interpolate(result.p)))
     ix = bv.get_dofs(boundary).all()
     comp = ix % 2
     return np.array([-R[ix[comp == k]].sum() for k in (0, 1)])

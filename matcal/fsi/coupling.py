@@ -1,0 +1,326 @@
+"""Monolithic ALE fluid-structure interaction (velocity-based, one Newton loop).
+
+Unknowns on one triangle mesh with ``fluid`` and ``solid`` subdomains:
+
+* ``v`` — P2 velocity on the *whole* mesh: fluid velocity in the fluid,
+  solid velocity in the solid. Being one continuous field, velocity
+  continuity on the interface holds by shared dofs, and the momentum rows
+  of interface dofs add the fluid and solid contributions, so the traction
+  balance is the weak form itself (no interface terms).
+* ``p`` — P1 fluid pressure (dofs touched by fluid elements only).
+* ``u`` — P2 displacement, *not* an unknown of the linear systems: in the
+  solid it follows from the velocity through the time-stepping rule
+  ``u = u_old + dt v_th`` and in the fluid it is the mesh extension of
+  :mod:`matcal.fsi.ale` (one back-solve per Newton iterate).
+
+Time stepping: the one-leg theta scheme (theta = 1/2 is the implicit
+midpoint rule, second order; theta slightly above 1/2 damps the highest
+frequencies). Solid rows (total Lagrangian, matcal.solid's laws and forms
+reused unchanged, displacement formulation):
+
+    M_s (v - v_old)/dt + E r_u(u_th) + C v_th - f_grav = 0,
+    u_th = u_old + theta dt v_th,     v_th = theta v + (1 - theta) v_old,
+
+with the damping ``C = alpha M_s + beta E K_mat(u_th)`` (Rayleigh) or
+``tau E K_mat(u_th)`` (Kelvin-Voigt). Fluid rows: :mod:`matcal.fsi.fluid` on
+the new mesh configuration with mesh velocity ``w = (u_m - u_m,old)/dt``.
+
+Newton: exact Jacobian in (v, p) for fixed mesh geometry; the derivative of
+the fluid forms with respect to the mesh position is left out (the mesh is
+updated at every iterate, so the converged state is the fully coupled
+one). The factorised Jacobian is reused across iterations and time steps
+while the residual contracts fast enough.
+"""
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.linalg import splu
+from skfem import Basis, ElementTriP1, ElementTriP2, ElementVector
+
+from ..errors import ConvergenceError, InputError
+from .ale import MeshMotion
+from .fluid import FluidProperties, jacobian_forms, residual_forms
+
+__all__ = ["SolidProperties", "StepInfo", "MonolithicFSI"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class SolidProperties:
+    """Elastic solid of the FSI problem.
+
+    Attributes
+    ----------
+    E : float, Pa         Young's modulus
+    nu : float            Poisson ratio
+    rho : float, kg/m^3
+    material : {"svk", "neo-hookean"}
+    plane : {"strain", "stress"}
+    damping : Rayleigh, KelvinVoigt or None (matcal.solid.damping)
+    gravity : (2,) tuple, m/s^2 (body force per unit mass on the solid)
+    """
+
+    E: float
+    nu: float
+    rho: float
+    material: str = "svk"
+    plane: str = "strain"
+    damping: object = None
+    gravity: tuple = (0.0, 0.0)
+
+    @classmethod
+    def from_lame(cls, mu: float, nu: float, rho: float, **kw) -> "SolidProperties":
+        """Build from the shear modulus mu (Pa) and Poisson ratio."""
+        return cls(E=2.0 * mu * (1.0 + nu), nu=nu, rho=rho, **kw)
+
+
+@dataclass(frozen=True)
+class StepInfo:
+    """What one time step did: ``t`` (s), Newton ``iterations``, ``factorized``
+    (how many LU factorisations), the smallest mesh Jacobian ``jmin`` and the
+    final residual norm."""
+
+    t: float
+    iterations: int
+    factorized: int
+    jmin: float
+    residual: float
+    wall_s: float
+
+
+def _damping_coefficients(damping):
+    """(alpha [1/s], beta-like coefficient [s] on E K_mat)."""
+    if damping is None:
+        return 0.0, 0.0
+    name = type(damping).__name__
+    if name == "Rayleigh":
+        return float(damping.alpha), float(damping.beta)
+    if name == "KelvinVoigt":
+        return 0.0, float(damping.tau)
+    raise InputError(f"damping model {name} is not supported by the FSI solver (use Rayleigh or KelvinVoigt)")
+
+
+@dataclass
+class MonolithicFSI:
+    """Time stepper of the monolithic ALE FSI problem.
+
+    Parameters
+    ----------
+    tmesh : TaggedMesh
+        Mesh with subdomains ``fluid`` (and optionally ``solid``).
+    fluid : FluidProperties
+    solid : SolidProperties or None
+    motion : dict of boundary name -> callable ``f(t, X) -> (disp, vel)``
+        Prescribed displacement (m) and velocity (m/s), each (2, n), of the
+        boundary dofs at reference positions ``X`` (2, n). Fluid velocity and
+        mesh displacement are set there (solid boundaries: the solid's).
+        Boundaries not named are traction-free for the fluid; the mesh is held
+        fixed on every outer boundary.
+    dt : float, s
+    theta : float
+        One-leg theta (0.5 = midpoint rule).
+    pin_pressure : bool
+        Fix one pressure dof (closed domains without a traction-free boundary).
+    """
+
+    tmesh: object
+    fluid: FluidProperties
+    solid: SolidProperties | None
+    motion: dict
+    dt: float
+    theta: float = 0.5
+    pin_pressure: bool = False
+    chi: float = 1.0
+    guard: float = 0.05
+    rtol: float = 1e-8
+    maxiter: int = 25
+    vscale: float = 1e-4
+    t: float = 0.0
+    _lu: object = field(default=None, repr=False)
+
+    def __post_init__(self):
+        mesh = self.tmesh.mesh
+        sub = mesh.subdomains
+        fe = sub["fluid"]
+        se = sub.get("solid", np.zeros(0, dtype=np.int64))
+        ev = ElementVector(ElementTriP2())
+        self.bv = Basis(mesh, ev)
+        self.bvf = Basis(mesh, ev, elements=fe)
+        self.bpf = Basis(mesh, ElementTriP1(), elements=fe, quadrature=self.bvf.quadrature)
+        self.nv, self.np_ = self.bv.N, self.bpf.N
+        self.solid_dofs = np.zeros(0, dtype=np.int64)
+        if len(se):
+            if self.solid is None:
+                raise InputError("mesh has a solid subdomain but no solid properties were given")
+            self._init_solid(mesh, ev, se)
+        # Dirichlet sets
+        self._bc = {name: self.bv.get_dofs(name).all() for name in self.motion}
+        bc_v = np.unique(np.concatenate([d for d in self._bc.values()] or [np.zeros(0, int)]))
+        p_fluid = np.unique(self.bpf.element_dofs)
+        p_fixed = np.setdiff1d(np.arange(self.np_), p_fluid)
+        if self.pin_pressure:
+            p_fixed = np.union1d(p_fixed, p_fluid[:1])
+        self.fixed = np.concatenate([bc_v, self.nv + p_fixed])
+        self.free = np.setdiff1d(np.arange(self.nv + self.np_), self.fixed)
+        mesh_fixed = np.unique(np.concatenate([self.solid_dofs, self.bv.get_dofs().all(), bc_v]))
+        self.mesh_motion = MeshMotion(self.bv, fe, mesh_fixed, chi=self.chi, guard=self.guard)
+        self.v = np.zeros(self.nv)
+        self.vo = np.zeros(self.nv)
+        self.u = np.zeros(self.nv)
+        self.p = np.zeros(self.np_)
+        self.jmin = 1.0
+        self._rf = np.zeros(self.nv)
+        self._contraction = 0.0
+        self._prescribe(self.t, self.v, self.u)
+
+    # ------------------------------------------------------------------ setup
+    def _init_solid(self, mesh, ev, se):
+        from ..solid.forms import make_forms, mass_form, point_fields
+        from ..solid.materials import make_law
+
+        s = self.solid
+        self.bvs = Basis(mesh, ev, elements=se)
+        self.solid_dofs = np.unique(self.bvs.element_dofs)
+        self._law = make_law(s.material, s.nu, s.plane)
+        self._sforms = make_forms(self._law, axisymmetric=False, mixed=False)
+        self._point_fields = point_fields
+        self._Xs = np.asarray(self.bvs.global_coordinates())
+        self.Ms = mass_form(s.rho, False).assemble(self.bvs).tocsr()
+        g = np.zeros(self.nv)
+        g[0::2], g[1::2] = s.gravity[0], s.gravity[1]
+        self._fgrav = self.Ms @ g  # ElementVector interleaves the components
+        self._alpha, self._beta = _damping_coefficients(s.damping)
+
+    def _prescribe(self, t, v, u):
+        """Write the prescribed boundary velocity/displacement at time t into v, u."""
+        for name, dofs in self._bc.items():
+            X = self.bv.doflocs[:, dofs]
+            disp, vel = self.motion[name](t, X)
+            comp = dofs % 2
+            k = np.arange(len(dofs))
+            v[dofs] = np.asarray(vel)[comp, k]
+            u[dofs] = np.asarray(disp)[comp, k]
+
+    # ------------------------------------------------------------ residuals
+    def _kinematics(self, v, t_new):
+        th, dt = self.theta, self.dt
+        vth = th * v + (1 - th) * self.vo
+        u = self.u.copy()
+        sd = self.solid_dofs
+        u[sd] = self.u[sd] + dt * vth[sd]
+        self._prescribe(t_new, np.zeros_like(v), u)
+        um, jmin = self.mesh_motion.update(u, t_new)
+        uth = self.u + th * (um - self.u)
+        return vth, um, uth, jmin
+
+    def _solid_terms(self, v, vth, uth, jac: bool):
+        s = self.solid
+        fl = self._point_fields(self._law, self.bvs.interpolate(uth), None, self._Xs, False, False)
+        kw = {k: fl[k] for k in ("F", "S", "Cinv", "G", "p", "g")}
+        r = self.Ms @ ((v - self.vo) / self.dt) + s.E * self._sforms.residual_u.assemble(self.bvs, **kw)
+        r -= self._fgrav
+        Kmat = None
+        if self._beta or jac:
+            Kmat = self._sforms.material_uu.assemble(self.bvs, **kw)
+        if self._alpha:
+            r += self._alpha * (self.Ms @ vth)
+        if self._beta:
+            r += self._beta * s.E * (Kmat @ vth)
+        if not jac:
+            return r, None
+        th, dt = self.theta, self.dt
+        Kt = self._sforms.tangent_uu.assemble(self.bvs, **kw)
+        A = self.Ms / dt + (th * th * dt * s.E) * Kt + th * (self._alpha * self.Ms + self._beta * s.E * Kmat)
+        return r, A
+
+    def _fluid_fields(self, v, vth, um):
+        bvf = self.bvf
+        return dict(um=bvf.interpolate(um), wm=bvf.interpolate((um - self.u) / self.dt),
+                    v=bvf.interpolate(v), vo=bvf.interpolate(self.vo), vth=bvf.interpolate(vth))
+
+    def residual(self, v, p, t_new, jac=False):
+        """Residual (and optionally the Newton matrix) at the iterate (v, p)."""
+        vth, um, uth, jmin = self._kinematics(v, t_new)
+        fw = self._fluid_fields(v, vth, um)
+        r_v, r_p = residual_forms(self.fluid, self.dt, self.theta)
+        rf = r_v.assemble(self.bvf, p=self.bpf.interpolate(p), **fw)
+        rp = r_p.assemble(self.bpf, v=fw["v"], um=fw["um"])
+        R = np.concatenate([rf, rp])
+        self._rf = rf
+        K = None
+        if jac:
+            a_vv, b_pv = jacobian_forms(self.fluid, self.dt, self.theta)
+            A = a_vv.assemble(self.bvf, **fw)
+            B = b_pv.assemble(self.bpf, self.bvf, um=fw["um"])
+        if self.solid is not None:
+            rs, As = self._solid_terms(v, vth, uth, jac)
+            R[: self.nv] += rs
+            if jac:
+                A = A + As
+        if jac:
+            K = sp.bmat([[A, B], [B.T, None]], format="csc")
+        return R, K, um, jmin
+
+    # ------------------------------------------------------------------ step
+    def step(self) -> StepInfo:
+        """Advance one time step by Newton's method (Jacobian reused)."""
+        t0 = time.perf_counter()
+        t_new = self.t + self.dt
+        v = self.v.copy()
+        p = self.p.copy()
+        self._prescribe(t_new, v, np.zeros_like(v))
+        nfact, res0, res = 0, None, np.inf
+        for it in range(1, self.maxiter + 1):
+            need = self._lu is None or self._contraction > 0.25 or it in (4, 8)
+            R, K, um, jmin = self.residual(v, p, t_new, jac=need)
+            res = float(np.linalg.norm(R[self.free]))
+            res0 = res if res0 is None else res0
+            if need:
+                self._lu = splu(K[self.free][:, self.free].tocsc())
+                nfact += 1
+            dx = np.zeros(self.nv + self.np_)
+            dx[self.free] = self._lu.solve(-R[self.free])
+            v += dx[: self.nv]
+            p += dx[self.nv:]
+            dv = np.abs(dx[: self.nv]).max()
+            vref = max(np.abs(v).max(), self.vscale)
+            self._contraction = dv / max(getattr(self, "_last_dv", np.inf), 1e-300) if it > 1 else 0.0
+            self._last_dv = dv
+            log.debug("t=%.5f it=%d |R|=%.3e |dv|=%.3e", t_new, it, res, dv)
+            if dv <= self.rtol * vref:
+                break
+        else:
+            raise ConvergenceError(f"FSI Newton did not converge at t = {t_new:.4f} s "
+                                   f"({self.maxiter} iterations, |dv| = {dv:.2e} m/s); reduce the time step")
+        _, um, _, jmin = self._kinematics(v, t_new)
+        self.vo, self.v, self.p, self.u = v.copy(), v, p, um
+        self.t, self.jmin = t_new, jmin
+        self._last_dv = np.inf
+        return StepInfo(t_new, it, nfact, jmin, res, time.perf_counter() - t0)
+
+    # ------------------------------------------------------------ outputs
+    def force(self, boundaries) -> np.ndarray:
+        """Fluid force on the body bounded by ``boundaries`` (N per unit depth), (2,).
+
+        Volume-integral method: minus the fluid momentum residual summed over
+        the body's boundary dofs, per component (valid at a converged step).
+        """
+        names = [boundaries] if isinstance(boundaries, str) else list(boundaries)
+        ix = np.unique(np.concatenate([self.bv.get_dofs(n).all() for n in names]))
+        comp = ix % 2
+        return np.array([-self._rf[ix[comp == k]].sum() for k in (0, 1)])
+
+    def displacement_at(self, vertex: int) -> np.ndarray:
+        """Displacement (m) of a mesh vertex, (2,)."""
+        return self.u[self.bv.nodal_dofs[:, vertex]]
+
+    @property
+    def n_dofs(self) -> int:
+        """Unknowns of the Newton systems (velocity + fluid pressure, free)."""
+        return len(self.free)
