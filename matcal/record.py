@@ -235,20 +235,36 @@ def sha256_file(path: str | Path, chunk: int = 1 << 20) -> str:
     return h.hexdigest()
 
 
-def camera_block(homography_mm_to_px, image_size_px=None, distortion=None) -> dict:
+def camera_block(homography_mm_to_px, image_size_px=None, distortion=None,
+                 lab_to_paper=None) -> dict:
     """The record's ``camera`` key: how lab-frame mm map onto the reference frame.
 
     Parameters
     ----------
-    homography_mm_to_px : (3, 3) array_like
+    homography_mm_to_px : (3, 3) array_like or CameraModel
         Maps homogeneous lab-frame mm ``(x, y, 1)`` to *undistorted* pixels.
+        A :class:`matcal.video.grid.CameraModel` (paper mm -> px, with its
+        ``k``, ``center_px``, ``r0_px``, ``image_size``) is accepted too;
+        then ``lab_to_paper`` (3, 3), the homogeneous map of lab-frame mm to
+        paper mm (default identity), is composed in and the distortion and
+        image size are taken from the camera.
     image_size_px : (2,) int, optional
         ``(width, height)`` of the reference frame.
     distortion : dict, optional
         ``{"center_px": [cx, cy], "k1": .., "k2": .., "norm_px": r0}``: a
         point at undistorted radius r from the centre is drawn at
-        ``r * (1 + k1 (r/r0)^2 + k2 (r/r0)^4)``.
+        ``r * (1 + k1 (r/r0)^2 + k2 (r/r0)^4)`` (the convention of
+        :mod:`matcal.video.grid`).
     """
+    if hasattr(homography_mm_to_px, "H") and hasattr(homography_mm_to_px, "k"):
+        cam = homography_mm_to_px
+        A = np.eye(3) if lab_to_paper is None else np.asarray(lab_to_paper, float)
+        homography_mm_to_px = np.asarray(cam.H, float) @ A
+        image_size_px = image_size_px if image_size_px is not None else cam.image_size
+        if distortion is None:
+            distortion = {"center_px": [float(c) for c in cam.center_px],
+                          "k1": float(cam.k[0]), "k2": float(cam.k[1]),
+                          "norm_px": float(cam.r0_px)}
     H = np.asarray(homography_mm_to_px, float)
     if H.shape != (3, 3):
         raise InputError("calibration record: camera.homography_mm_to_px must be 3x3")

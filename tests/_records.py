@@ -78,7 +78,7 @@ def diagnosed_sag_record(inputs=(), seed=0):
     rng = np.random.default_rng(seed)
     s, model = _sag_curves()
     _, before = _sag_curves(droop=0.95)
-    resid_before = 0.41 * np.sin(np.pi * s / s[-1]) + rng.normal(0, 0.03, len(s))
+    resid_before = 0.41 * np.sqrt(2) * np.sin(np.pi * s / s[-1]) + rng.normal(0, 0.03, len(s))
     diag = {"effects": [{"name": "parallax", "value": 1.021, "unit": "1", "stderr": 0.002,
                          "delta_bic": -310.5}],
             "before": {"residual_rms_mm": 0.41, "parameters": {"E": 0.93e6}},

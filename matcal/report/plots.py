@@ -1,0 +1,412 @@
+"""The report's figures: each function takes arrays, saves one PNG, returns its path.
+
+matplotlib is imported inside the functions and used through its
+object-oriented API on an Agg canvas (no pyplot, no global backend switch).
+Lengths in mm in the lab frame (origin at the clamp edge, y up), times in s.
+
+Functions
+---------
+- :func:`mm_to_px` -- lab-frame mm -> reference-frame px with the record's
+  ``camera`` block (homography, then radial distortion).
+- :func:`plot_overlay` -- curves drawn over the video frame.
+- :func:`plot_centerlines` -- measured vs model centerline.
+- :func:`plot_residual` -- residual vs arc length with the noise band.
+- :func:`plot_decay` -- decay trace, fitted curve and envelope.
+- :func:`plot_log_decrement` -- log decrement vs amplitude.
+- :func:`plot_backbone` -- frequency and damping ratio vs amplitude.
+- :func:`plot_budget` -- variance shares of each parameter's uncertainty.
+- :func:`plot_diagnosis` -- before/after side by side (shape or trace, residuals).
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Mapping, Sequence
+
+import numpy as np
+
+__all__ = ["mm_to_px", "plot_overlay", "plot_centerlines", "plot_residual", "plot_decay",
+           "plot_log_decrement", "plot_backbone", "plot_budget", "plot_diagnosis",
+           "envelope_curve", "COLORS"]
+
+#: one colour per role, used by every figure.
+COLORS = {"measured": "#222222", "model": "#d95f02", "before": "#7570b3",
+          "noise": "#a6cee3", "envelope": "#1b9e77", "grid": "#dddddd"}
+_RC = {"font.size": 9, "axes.titlesize": 10, "axes.labelsize": 9, "legend.fontsize": 8,
+       "axes.spines.top": False, "axes.spines.right": False, "axes.grid": True,
+       "grid.color": COLORS["grid"], "grid.linewidth": 0.6, "savefig.dpi": 110}
+
+
+# ------------------------------------------------------------------ infrastructure
+def _figure(w_in: float, h_in: float, ncols: int = 1, nrows: int = 1, **kw):
+    """A Figure on an Agg canvas and its axes (no pyplot state)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(w_in, h_in), layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(nrows, ncols, squeeze=False, **kw)
+    return fig, axes
+
+
+def _save(fig, path) -> Path:
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(p, format="png")
+    return p
+
+
+def _rc():
+    import matplotlib
+    return matplotlib.rc_context(_RC)
+
+
+def _xy(a) -> np.ndarray:
+    return np.asarray(a, float).reshape(-1, 2)
+
+
+# ------------------------------------------------------------------ camera
+def mm_to_px(points_mm, camera: Mapping) -> np.ndarray:
+    """Lab-frame mm -> reference-frame px with a record ``camera`` block.
+
+    Parameters
+    ----------
+    points_mm : (n, 2) array_like, mm
+    camera : dict
+        ``homography_mm_to_px`` (3, 3) and optional ``distortion``
+        ``{"center_px", "k1", "k2", "norm_px"}`` (see
+        :func:`matcal.record.camera_block`).
+
+    Returns
+    -------
+    (n, 2) ndarray, px (x right, y down)
+    """
+    p = _xy(points_mm)
+    H = np.asarray(camera["homography_mm_to_px"], float)
+    q = p @ H[:, :2].T + H[:, 2]
+    px = q[:, :2] / q[:, 2:3]
+    d = camera.get("distortion")
+    if d:
+        c = np.asarray(d["center_px"], float)
+        r0 = float(d.get("norm_px", 1.0))
+        x = (px - c) / r0
+        r2 = np.sum(x * x, axis=1, keepdims=True)
+        px = c + r0 * x * (1.0 + d.get("k1", 0.0) * r2 + d.get("k2", 0.0) * r2 * r2)
+    return px
+
+
+def _crop_box(curves, shape, margin=0.25, min_px=120):
+    """Integer (x0, x1, y0, y1) around all curves, widened by ``margin``, inside the image."""
+    h, w = shape[:2]
+    pts = np.vstack([c for c in curves if len(c)])
+    pts = pts[np.all(np.isfinite(pts), axis=1)]
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    pad = np.maximum((hi - lo) * margin, min_px / 2)
+    x0, y0 = np.floor(lo - pad).astype(int)
+    x1, y1 = np.ceil(hi + pad).astype(int)
+    return max(x0, 0), min(x1, w), max(y0, 0), min(y1, h)
+
+
+# ------------------------------------------------------------------ sag figures
+def plot_overlay(frame_bgr: np.ndarray, curves_px: Mapping[str, np.ndarray], path,
+                 title: str = "Fitted shape over the video frame", crop: bool = True) -> Path:
+    """Draw curves (px) over the reference frame.
+
+    Parameters
+    ----------
+    frame_bgr : (h, w, 3) uint8 ndarray
+        The video frame, BGR (as matcal's video readers give it); grey (h, w) also works.
+    curves_px : dict label -> (n, 2) ndarray, px
+        ``"measured"`` is drawn as dots, ``"model"`` as a line, anything
+        else (e.g. ``"before"``) as a dashed line.
+    path : path of the PNG to write.
+    crop : bool
+        Zoom onto the curves (with a margin) instead of the whole frame.
+    """
+    img = np.asarray(frame_bgr)
+    rgb = img[..., ::-1] if img.ndim == 3 else img
+    curves = {k: _xy(v) for k, v in curves_px.items()}
+    x0, x1, y0, y1 = (_crop_box(list(curves.values()), img.shape) if crop
+                      else (0, img.shape[1], 0, img.shape[0]))
+    aspect = (y1 - y0) / max(x1 - x0, 1)
+    with _rc():
+        fig, ax = _figure(7.0, min(max(7.0 * aspect, 3.0), 8.0))
+        ax = ax[0, 0]
+        ax.imshow(rgb[y0:y1, x0:x1], extent=(x0 - 0.5, x1 - 0.5, y1 - 0.5, y0 - 0.5),
+                  cmap="gray" if rgb.ndim == 2 else None, interpolation="antialiased")
+        for label, c in curves.items():
+            _draw_role(ax, c[:, 0], c[:, 1], label, overlay=True)
+        ax.set(xlim=(x0 - 0.5, x1 - 0.5), ylim=(y1 - 0.5, y0 - 0.5), title=title,
+               xlabel="image x (px)", ylabel="image y (px)")
+        ax.grid(False)
+        ax.legend(loc="best", framealpha=0.85)
+        return _save(fig, path)
+
+
+def _draw_role(ax, x, y, label, overlay=False):
+    if label == "measured":
+        ax.plot(x, y, ".", ms=2.5, color="#00b7d4" if overlay else COLORS["measured"],
+                label="measured", zorder=5)
+    elif label == "model":
+        ax.plot(x, y, "-", lw=1.6, color=COLORS["model"], label="model (fit)", zorder=4,
+                alpha=0.9)
+    else:
+        ax.plot(x, y, "--", lw=1.4, color=COLORS["before"], label=label, zorder=2)
+
+
+def plot_centerlines(measured_mm, model_mm, path, before_mm=None,
+                     title: str = "Measured and model centerline (lab frame)") -> Path:
+    """Measured points and the fitted model curve, equal axes, mm.
+
+    Parameters
+    ----------
+    measured_mm : (n, 2) array_like, mm
+    model_mm : (m, 2) array_like, mm
+    before_mm : (m, 2) array_like, mm, optional
+        Model curve before the diagnosis (naive fit), dashed.
+    """
+    with _rc():
+        fig, ax = _figure(6.5, 4.2)
+        ax = ax[0, 0]
+        if before_mm is not None:
+            b = _xy(before_mm)
+            _draw_role(ax, b[:, 0], b[:, 1], "model before diagnosis")
+        m, mm = _xy(measured_mm), _xy(model_mm)
+        _draw_role(ax, m[:, 0], m[:, 1], "measured")
+        _draw_role(ax, mm[:, 0], mm[:, 1], "model")
+        ax.plot([0], [0], "s", color="#444444", ms=6, label="clamp edge")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set(xlabel="x (mm)", ylabel="y (mm, up)", title=title)
+        ax.legend(loc="best")
+        return _save(fig, path)
+
+
+def plot_residual(s_mm, residual_mm, path, noise_mm: float | None = None,
+                  before_residual_mm=None, unit: str = "mm",
+                  xlabel: str = "arc length s from the clamp (mm)",
+                  title: str = "Residual vs arc length") -> Path:
+    """Signed residual against arc length (or time) with a ±2σ noise band.
+
+    Parameters
+    ----------
+    s_mm : (n,) array_like
+    residual_mm : (n,) array_like
+    noise_mm : float, optional
+        1-sigma noise floor; the band is ±2 sigma.
+    before_residual_mm : (n,) array_like, optional
+        Residual of the naive fit (before the diagnosis).
+    """
+    s, r = np.asarray(s_mm, float), np.asarray(residual_mm, float)
+    with _rc():
+        fig, ax = _figure(6.5, 3.0)
+        ax = ax[0, 0]
+        if noise_mm is not None and np.isfinite(noise_mm):
+            ax.axhspan(-2 * noise_mm, 2 * noise_mm, color=COLORS["noise"], alpha=0.45, lw=0,
+                       label=f"noise floor ±2σ (σ = {noise_mm:.3g} {unit})")
+        ax.axhline(0, color="#888888", lw=0.8)
+        if before_residual_mm is not None:
+            ax.plot(s, np.asarray(before_residual_mm, float), "-", color=COLORS["before"],
+                    lw=1.0, label=f"before diagnosis (RMS {_rms(before_residual_mm):.3g} {unit})")
+        ax.plot(s, r, ".-", color=COLORS["model"], lw=0.8, ms=2.5,
+                label=f"residual (RMS {_rms(r):.3g} {unit})")
+        ax.set(xlabel=xlabel, ylabel=f"residual ({unit})", title=title)
+        ax.legend(loc="best")
+        return _save(fig, path)
+
+
+def _rms(a) -> float:
+    a = np.asarray(a, float)
+    a = a[np.isfinite(a)]
+    return float(np.sqrt(np.mean(a * a))) if a.size else float("nan")
+
+
+# ------------------------------------------------------------------ decay figures
+def envelope_curve(t_s, envelope: Mapping) -> np.ndarray:
+    """Upper envelope ``offset + x0 exp(-zeta omega (t - t0)) / sqrt(1 - zeta^2)``, (nt,)."""
+    t = np.asarray(t_s, float)
+    z, w = float(envelope["zeta"]), float(envelope["omega_rad_s"])
+    x0, t0 = float(envelope["x0"]), float(envelope.get("t0_s", 0.0))
+    return x0 * np.exp(-z * w * (t - t0)) / np.sqrt(1.0 - z * z)
+
+
+def plot_decay(t_s, trace, path, fit=None, envelope: Mapping | None = None, unit: str = "mm",
+               title: str = "Free decay and fitted envelope") -> Path:
+    """The decay trace with the fitted damped sinusoid and its envelope.
+
+    Parameters
+    ----------
+    t_s : (nt,) array_like, s
+    trace : (nt,) array_like, ``unit``
+    fit : (nt,) array_like, optional
+        Fitted signal at ``t_s``.
+    envelope : dict, optional
+        ``x0, zeta, omega_rad_s, t0_s, offset`` (see :func:`envelope_curve`).
+    """
+    t, x = np.asarray(t_s, float), np.asarray(trace, float)
+    with _rc():
+        fig, ax = _figure(7.0, 3.2)
+        ax = ax[0, 0]
+        ax.plot(t, x, ".", ms=2.2, color=COLORS["measured"], label="measured")
+        if fit is not None:
+            ax.plot(t, np.asarray(fit, float), "-", lw=1.0, color=COLORS["model"],
+                    label="fitted damped sinusoid")
+        if envelope:
+            off = float(envelope.get("offset", 0.0))
+            e = envelope_curve(t, envelope)
+            ax.plot(t, off + e, "-", lw=1.6, color=COLORS["envelope"],
+                    label=f"envelope, ζ = {float(envelope['zeta']):.4g}")
+            ax.plot(t, off - e, "-", lw=1.6, color=COLORS["envelope"])
+        what = "tip displacement" if unit in ("mm", "m", "um", "µm", "px") else "signal"
+        ax.set(xlabel="time (s)", ylabel=f"{what} ({unit})", title=title)
+        ax.legend(loc="upper right")
+        return _save(fig, path)
+
+
+def plot_log_decrement(amplitude, log_decrement, path, unit: str = "mm",
+                       title: str = "Log decrement vs amplitude") -> Path:
+    """Per-cycle log decrement against the cycle amplitude.
+
+    A flat line is linear (viscous) damping; a slope is amplitude-dependent
+    damping (drag grows with amplitude, dry friction with falling amplitude).
+    """
+    a, d = np.asarray(amplitude, float), np.asarray(log_decrement, float)
+    with _rc():
+        fig, ax = _figure(5.2, 3.2)
+        ax = ax[0, 0]
+        ax.plot(a, d, "o", ms=4, color=COLORS["model"], mfc="white", label="per cycle")
+        ok = np.isfinite(a) & np.isfinite(d)
+        if ok.sum() >= 3:
+            k = np.polyfit(a[ok], d[ok], 1)
+            aa = np.linspace(a[ok].min(), a[ok].max(), 50)
+            fit = np.polyval(k, aa)
+            change = (fit[-1] - fit[0]) / abs(np.mean(fit)) if np.mean(fit) else np.nan
+            ax.plot(aa, fit, "-", color=COLORS["before"], lw=1.0,
+                    label=f"linear trend: {100 * change + 0.0:+.1f} % from smallest to largest amplitude")
+        ax.set(xlabel=f"cycle amplitude ({unit})", ylabel="log decrement δ", title=title)
+        ax.legend(loc="best")
+        return _save(fig, path)
+
+
+def plot_backbone(amplitude, frequency_hz, damping_ratio, path, unit: str = "mm",
+                  title: str = "Backbone: frequency and damping ratio vs amplitude") -> Path:
+    """Instantaneous frequency and damping ratio against amplitude (two panels)."""
+    a = np.asarray(amplitude, float)
+    with _rc():
+        fig, ax = _figure(7.5, 3.0, ncols=2)
+        ax[0, 0].plot(a, np.asarray(frequency_hz, float), "o-", ms=3.5, lw=0.8,
+                      color=COLORS["model"])
+        ax[0, 0].set(xlabel=f"amplitude ({unit})", ylabel="frequency (Hz)")
+        ax[0, 0].ticklabel_format(axis="y", useOffset=False)
+        ax[0, 1].plot(a, np.asarray(damping_ratio, float), "o-", ms=3.5, lw=0.8,
+                      color=COLORS["envelope"])
+        ax[0, 1].set(xlabel=f"amplitude ({unit})", ylabel="damping ratio ζ")
+        fig.suptitle(title)
+        return _save(fig, path)
+
+
+# ------------------------------------------------------------------ parameters
+def plot_budget(parameters: Mapping[str, Mapping], path,
+                title: str = "Uncertainty budget (share of each parameter's variance)") -> Path:
+    """Stacked horizontal bars: which input carries how much of each variance.
+
+    Parameters
+    ----------
+    parameters : dict name -> record parameter block
+        Each block's ``budget`` is ``{input: {"share": 0-1, ...}}`` or
+        ``{input: share}``; parameters without a budget are skipped.
+    """
+    rows = {n: _shares(p.get("budget")) for n, p in parameters.items() if p.get("budget")}
+    inputs = sorted({k for r in rows.values() for k in r},
+                    key=lambda k: -sum(r.get(k, 0.0) for r in rows.values()))
+    from matplotlib import colormaps
+    cmap = colormaps["tab10"]
+    with _rc():
+        fig, ax = _figure(7.0, 1.2 + 0.55 * max(len(rows), 1))
+        ax = ax[0, 0]
+        names = list(rows)
+        for j, inp in enumerate(inputs):
+            left = [sum(rows[n].get(k, 0.0) for k in inputs[:j]) for n in names]
+            width = [rows[n].get(inp, 0.0) for n in names]
+            bars = ax.barh(names, width, left=left, color=cmap(j % 10), label=inp, height=0.6)
+            for b, w in zip(bars, width):
+                if w >= 0.08:
+                    ax.text(b.get_x() + w / 2, b.get_y() + b.get_height() / 2, f"{100 * w:.0f}%",
+                            ha="center", va="center", fontsize=8, color="white")
+        ax.set(xlim=(0, 1), xlabel="share of variance", title=title)
+        ax.set_axisbelow(True)
+        ax.invert_yaxis()
+        ax.grid(axis="y", visible=False)
+        ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), frameon=False)
+        return _save(fig, path)
+
+
+def _shares(budget) -> dict:
+    out = {}
+    for k, t in (budget or {}).items():
+        v = t.get("share") if isinstance(t, Mapping) else t
+        if v is not None and np.isfinite(v):
+            out[k] = float(v)
+    return out
+
+
+# ------------------------------------------------------------------ diagnosis
+def plot_diagnosis(path, before: Mapping, after: Mapping, x=None, residual_x=None,
+                   xlabel: str = "arc length s from the clamp (mm)", unit: str = "mm",
+                   noise: float | None = None, frame_bgr=None, kind: str = "shape") -> Path:
+    """Before/after the diagnosis side by side: top the shape (or trace), bottom the residuals.
+
+    Parameters
+    ----------
+    before, after : dict
+        ``"curve"``: model curve, (m, 2) mm for ``kind="shape"`` (or px when
+        ``frame_bgr`` is given), (nt,) for ``kind="trace"``; ``"residual"``:
+        (n,) residual at ``residual_x``; ``"label"``: panel title.
+    x : (n, 2) measured points (shape) or (nt,) measured trace (trace).
+    residual_x : (n,) arc length (shape) or time (trace).
+    kind : {"shape", "trace"}
+    """
+    with _rc():
+        fig, ax = _figure(10.0, 7.0, ncols=2, nrows=2, sharey="row",
+                          gridspec_kw={"height_ratios": (1.4, 1.0)})
+        for j, side in enumerate((before, after)):
+            top, bot = ax[0, j], ax[1, j]
+            _diag_top(top, side, x, residual_x, kind, frame_bgr, unit)
+            if noise is not None and np.isfinite(noise):
+                bot.axhspan(-2 * noise, 2 * noise, color=COLORS["noise"], alpha=0.45, lw=0,
+                            label="noise ±2σ")
+            r = np.asarray(side["residual"], float)
+            bot.axhline(0, color="#888888", lw=0.8)
+            bot.plot(residual_x, r, ".-", lw=0.7, ms=2,
+                     color=COLORS["before"] if j == 0 else COLORS["model"],
+                     label=f"RMS {_rms(r):.3g} {unit}")
+            bot.set(xlabel=xlabel, ylabel=f"residual ({unit})" if j == 0 else None)
+            bot.legend(loc="best")
+        fig.suptitle("Diagnosis: before (left) and after (right) adding the effects")
+        return _save(fig, path)
+
+
+def _diag_top(ax, side, x, residual_x, kind, frame_bgr, unit):
+    curve = np.asarray(side["curve"], float)
+    ax.set_title(side.get("label", ""))
+    if kind == "trace":
+        ax.plot(residual_x, np.asarray(x, float), ".", ms=1.8, color=COLORS["measured"],
+                label="measured")
+        ax.plot(residual_x, curve, "-", lw=0.9, color=COLORS["model"], label="model")
+        ax.set(xlabel="time (s)", ylabel=f"trace ({unit})")
+    else:
+        m = _xy(x)
+        if frame_bgr is not None:
+            img = np.asarray(frame_bgr)
+            x0, x1, y0, y1 = _crop_box([m, _xy(curve)], img.shape)
+            ax.imshow((img[..., ::-1] if img.ndim == 3 else img)[y0:y1, x0:x1],
+                      extent=(x0 - 0.5, x1 - 0.5, y1 - 0.5, y0 - 0.5),
+                      cmap="gray" if img.ndim == 2 else None)
+            ax.grid(False)
+        _draw_role(ax, m[:, 0], m[:, 1], "measured", overlay=frame_bgr is not None)
+        c = _xy(curve)
+        _draw_role(ax, c[:, 0], c[:, 1], "model")
+        if frame_bgr is None:
+            ax.set_aspect("equal", adjustable="datalim")
+            ax.set(xlabel="x (mm)", ylabel="y (mm, up)")
+        else:
+            ax.set(xlim=(x0 - 0.5, x1 - 0.5), ylim=(y1 - 0.5, y0 - 0.5), xlabel="image x (px)")
+    ax.legend(loc="best")

@@ -1,0 +1,205 @@
+"""matcal.report: figures, plain-word summary, self-contained HTML."""
+from __future__ import annotations
+
+import base64
+import re
+
+import numpy as np
+import pytest
+
+from _records import (DECAY_PERIOD, decay_record, diagnosed_sag_record,
+                      measurement_only_record, sag_record, synthetic_frame)
+from matcal.errors import InputError
+from matcal.record import camera_block
+from matcal.report import diagnosis_sentence, summary_lines, write_report
+from matcal.report.html import determination, format_value
+from matcal.report.plots import envelope_curve, mm_to_px
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+def _embedded(html: str) -> list:
+    return [base64.b64decode(m) for m in re.findall(r"data:image/png;base64,([A-Za-z0-9+/=]+)", html)]
+
+
+def _check_page(path) -> str:
+    """The page exists, every figure is embedded and identical to the PNG beside it."""
+    html = path.read_text(encoding="utf-8")
+    pngs = sorted(p for p in path.parent.glob("*.png") if p.name != "frame.png")
+    embedded = _embedded(html)
+    assert len(embedded) == len(pngs) > 0
+    beside = {p.read_bytes() for p in pngs}
+    assert all(b.startswith(PNG_MAGIC) and b in beside for b in embedded)
+    assert "<script" not in html.lower() and "src='http" not in html  # self-contained, static
+    return html
+
+
+@pytest.mark.parametrize("maker, frame, figures", [
+    (sag_record, True, {"overlay", "centerline", "residual", "budget"}),
+    (sag_record, False, {"centerline", "residual", "budget"}),
+    (diagnosed_sag_record, True, {"overlay", "centerline", "residual", "budget", "diagnosis"}),
+    (decay_record, False, {"decay", "log_decrement", "backbone"}),
+    (measurement_only_record, False, {"decay", "log_decrement", "backbone"}),
+])
+def test_report_renders(tmp_path, maker, frame, figures):
+    rec = maker()
+    page = write_report(rec, tmp_path, frame_image=synthetic_frame() if frame else None)
+    html = _check_page(page)
+    got = {p.stem for p in tmp_path.glob("*.png")} - {"frame"}
+    assert got == figures
+    assert (tmp_path / "frame.png").exists() == frame
+    for name in figures:
+        import cv2
+        img = cv2.imread(str(tmp_path / f"{name}.png"))
+        assert img is not None and img.shape[0] > 150 and img.shape[1] > 400
+        assert img.std() > 10  # not a blank canvas
+    assert rec["provenance"]["command"] in html
+
+
+def test_sag_report_states_values(tmp_path):
+    html = write_report(sag_record(), tmp_path).read_text()
+    assert "E = 1.000 ± 0.012 MPa" in html
+    assert "95 % interval 0.976 – 1.024 MPa" in html
+    assert "well determined (±1.2 %)" in html
+    assert "thickness (78 % of the variance)" in html
+    assert "Mold Star 30" in html and "88.3 mm free of the clamp" in html
+
+
+def test_decay_report_states_values(tmp_path):
+    rec = decay_record()
+    html = write_report(rec, tmp_path).read_text()
+    assert f"Period T = {DECAY_PERIOD:.5g} s" in html and "ζ = 0.0139" in html
+    assert "0.200 ± 0.010 1/s" in html and "0.001000 ± 0.000050 s" in html
+    assert "held at 1.000 MPa (not fitted)" in html
+
+
+def test_measurement_only_report(tmp_path):
+    html = write_report(measurement_only_record(), tmp_path).read_text()
+    assert "measurement only" in html and "No material parameters" in html
+    assert "signal (m/s^2)" not in html  # axis labels live in the PNGs, not the page
+    assert "Fit residual 0.05 m/s^2 RMS" in html
+
+
+def test_diagnosis_words_and_numbers(tmp_path):
+    html = write_report(diagnosed_sag_record(), tmp_path).read_text()
+    assert "Found parallax: strip lengths scaled by 1.0210 ± 0.0020" in html
+    assert "residual RMS 0.41 → 0.04 mm" in html
+    assert "930.0 kPa" in html and "very strong evidence" in html
+
+
+@pytest.mark.parametrize("effects, unexplained, expected", [
+    ([], False, "No effect found; residual at the noise floor."),
+    ([], True, "Unexplained structure remains — the model does not explain the data"),
+    ([{"name": "air_drag", "value": 0.8, "unit": "1", "delta_bic": -4.0}], True,
+     "Found air_drag: quadratic air drag, coefficient 0.8 (positive evidence"),
+])
+def test_diagnosis_sentence(effects, unexplained, expected):
+    d = {"effects": effects, "before": {"residual_rms_mm": 0.2, "parameters": {}},
+         "after": {"residual_rms_mm": 0.1, "parameters": {}}, "unexplained_structure": unexplained}
+    text = diagnosis_sentence(d)
+    assert expected in text
+    assert ("Unexplained" in text) == unexplained
+
+
+def test_text_is_escaped(tmp_path, specimen_factory):
+    spec = specimen_factory("sag", name="<script>alert(1)</script>",
+                            material={"name": "A & B <i>"})
+    rec = sag_record(specimen=spec, command="matcal fit-modulus '<b>x</b>.png'")
+    rec["fit"]["warnings"] = ["E <unsure> & \"odd\""]
+    html = write_report(rec, tmp_path).read_text()
+    assert "<script>" not in html and "&lt;script&gt;alert(1)&lt;/script&gt;" in html
+    assert "A &amp; B &lt;i&gt;" in html and "&lt;b&gt;x&lt;/b&gt;" in html
+    assert "E &lt;unsure&gt; &amp; &quot;odd&quot;" in html
+
+
+def test_warnings_shown(tmp_path):
+    rec = decay_record()
+    rec["parameters"]["beta"].update(stderr=None, ci95=None, identified=False)
+    rec["fit"]["warnings"] = ["one decay cannot give both alpha and beta: beta fixed"]
+    html = write_report(rec, tmp_path).read_text()
+    assert "one decay cannot give both alpha and beta" in html
+    assert "beta is not determined by these data" in html
+
+
+def test_frame_from_record_dir(tmp_path):
+    import cv2
+    cv2.imwrite(str(tmp_path / "frame.png"), synthetic_frame())
+    rec = sag_record(extras={"camera": sag_record()["camera"], "frame_image": "frame.png"})
+    write_report(rec, tmp_path / "out", record_dir=tmp_path)
+    assert (tmp_path / "out" / "overlay.png").exists()
+    html = write_report(rec, tmp_path / "out2", record_dir=tmp_path / "elsewhere").read_text()
+    assert "not found or unreadable: overlay not drawn" in html
+    assert not (tmp_path / "out2" / "overlay.png").exists()
+
+
+def test_never_overwrites(tmp_path):
+    write_report(decay_record(), tmp_path)
+    before = (tmp_path / "report.html").read_bytes()
+    with pytest.raises(InputError, match="already exists"):
+        write_report(decay_record(), tmp_path)
+    assert (tmp_path / "report.html").read_bytes() == before
+    write_report(decay_record(), tmp_path, force=True)
+
+
+def test_invalid_record_writes_nothing(tmp_path):
+    rec = sag_record()
+    del rec["fit"]
+    with pytest.raises(InputError, match="fit is missing"):
+        write_report(rec, tmp_path / "out")
+    assert not (tmp_path / "out").exists()
+
+
+# ------------------------------------------------------------------ pieces
+@pytest.mark.parametrize("value, stderr, unit, text", [
+    (1.0e6, 1.2e4, "Pa", "1.000 ± 0.012 MPa"),
+    (72.4e3, 3.1e3, "Pa", "72.4 ± 3.1 kPa"),
+    (0.2, 0.01, "1/s", "0.200 ± 0.010 1/s"),
+    (0.0064, 0.00042, "s", "0.00640 ± 0.00042 s"),
+    (1.0e6, None, "Pa", "1.000 MPa"),
+    (123.4, 56.0, "", "123 ± 56"),
+])
+def test_format_value(value, stderr, unit, text):
+    assert format_value(value, stderr, unit) == text
+
+
+@pytest.mark.parametrize("rel, word", [(0.01, "well determined"), (0.05, "determined"),
+                                       (0.2, "poorly determined"), (0.6, "barely determined")])
+def test_determination(rel, word):
+    assert determination({"value": 2.0, "stderr": 2.0 * rel}).startswith(word)
+
+
+def test_mm_to_px_matches_video_camera_model():
+    """The report's mm->px mapping agrees with matcal.video.grid.CameraModel."""
+    grid = pytest.importorskip("matcal.video.grid")
+    H = np.array([[9.8, 0.3, 612.0], [-0.2, -10.1, 388.0], [1e-5, 2e-5, 1.0]])
+    cam = grid.CameraModel(H=H, k=np.array([-0.08, 0.02]), center_px=np.array([640.0, 360.0]),
+                           r0_px=734.4, image_size=(1280, 720), pitch_mm=1.0, mm_per_px=0.1,
+                           mm_per_px_std=1e-4, residual_px=0.1, straightness_px=0.05,
+                           n_lines=(60, 40), n_samples=1000, majors_found=True, coverage=0.9)
+    lab_to_paper = np.array([[-1.0, 0.0, 30.0], [0.0, 1.0, -5.0], [0.0, 0.0, 1.0]])  # mirrored
+    pts = np.random.default_rng(0).uniform(-40, 40, (50, 2))
+    paper = pts @ lab_to_paper[:2, :2].T + lab_to_paper[:2, 2]
+    want = cam.mm_to_px(paper)
+    got = mm_to_px(pts, camera_block(cam, lab_to_paper=lab_to_paper))
+    np.testing.assert_allclose(got, want, atol=1e-9)
+
+
+def test_mm_to_px_homography_only():
+    H = [[10.0, 0.0, 200.0], [0.0, -10.0, 150.0], [0.0, 0.0, 1.0]]
+    np.testing.assert_allclose(mm_to_px([[0, 0], [1.5, -2.0]], camera_block(H)),
+                               [[200, 150], [215, 170]])
+
+
+def test_envelope_bounds_the_damped_sinusoid():
+    zeta, w = 0.02, 2 * np.pi * 2.4
+    t = np.linspace(0, 5, 3001)
+    x = 3.0 * np.exp(-zeta * w * t) * np.cos(w * np.sqrt(1 - zeta ** 2) * t)
+    env = envelope_curve(t, {"x0": 3.0, "zeta": zeta, "omega_rad_s": w})
+    assert np.all(np.abs(x) <= env + 1e-12)
+
+
+def test_summary_lines_plain_words():
+    lines = summary_lines(decay_record())
+    assert lines[0].startswith("A free-vibration decay test of 'test-decay'")
+    assert any(line.startswith("Rayleigh mass-proportional damping α = 0.200 ± 0.010 1/s")
+               for line in lines)
