@@ -1,0 +1,446 @@
+"""Young's modulus from sag shapes: normal-distance least squares against a model.
+
+The measured centerline(s) of a self-weighted cantilever are compared with
+the model's deformed mid-line through *normal* distances
+(:func:`matcal.fit.geometry.project_to_curve`); the fitted parameters are
+``ln E`` (E is positive and its uncertainty relative), the nuisances asked
+for and the extra parameters of any diagnosis effect:
+
+=================  ======================================  ==========
+name               what it does to the model curve         null value
+=================  ======================================  ==========
+``offset``         translation (``offset_x_mm``, ``offset_y_mm``)  0
+``rotation``       rigid rotation about the origin (camera roll), rad  0
+``parallax``       scale factor on lengths (strip nearer the camera)   1
+``clamp_rotation`` root tangent angle (compliant clamp), rad           0
+``gravity_tilt``   gravity direction rotated, rad                      0
+``initial_curvature`` uniform stress-free curvature, 1/mm              0
+``creep``          E(t) = E / (1 + r t) across frames, r in 1/s        0
+=================  ======================================  ==========
+
+The Jacobian uses the forward model's analytic ``dcenterline_dE`` through the
+projection (``dd/dq = -u . dc/dq``); effect parameters that enter the solve
+(gravity angle, root angle, curvature) use one extra warm-started solve.
+
+Uncertainty: statistical covariance (inflated by the residuals' lag-1
+autocorrelation, since neighbouring centerline points are not independent)
+plus propagated inputs. For a slender strip the shape depends on E only
+through ``w L^3 / EI ~ rho / (E h^2)``, so ``d ln E / d ln h = -2`` and
+``d ln E / d ln rho = 1``; the grid-scale error acts like a uniform scaling of
+the measured points and is propagated by the implicit-function theorem
+(:func:`matcal.fit.result.input_sensitivity`).
+"""
+from __future__ import annotations
+
+import dataclasses
+import logging
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputError, MeasurementError
+from .geometry import elastica_sag, project_to_curve, rotate
+from .result import (BudgetTerm, FitResult, Parameter, covariance_from_jacobian,
+                     input_sensitivity, least_squares_fit)
+
+__all__ = ["Centerline", "SagCurve", "RodSag", "SolidSag", "SagProblem", "SagFit",
+           "fit_modulus", "as_centerline", "SAG_EFFECTS", "DENSITY_REL_STD"]
+
+log = logging.getLogger(__name__)
+
+#: relative 1-sigma density uncertainty assumed when none is given (maker's data).
+DENSITY_REL_STD = 0.01
+#: effect -> (parameter names, null values, bounds, units)
+SAG_EFFECTS = {
+    "offset": (("offset_x_mm", "offset_y_mm"), (0.0, 0.0), ((-5, 5), (-5, 5)), ("mm", "mm")),
+    "rotation": (("rotation_rad",), (0.0,), ((-0.2, 0.2),), ("rad",)),
+    "parallax": (("parallax",), (1.0,), ((0.8, 1.25),), ("1",)),
+    "clamp_rotation": (("clamp_rotation_rad",), (0.0,), ((-0.5, 0.5),), ("rad",)),
+    "gravity_tilt": (("gravity_tilt_rad",), (0.0,), ((-0.3, 0.3),), ("rad",)),
+    "initial_curvature": (("initial_curvature_per_mm",), (0.0,), ((-0.02, 0.02),), ("1/mm",)),
+    "creep": (("creep_rate_per_s",), (0.0,), ((-0.5, 5.0),), ("1/s",)),
+}
+
+
+@dataclass(frozen=True)
+class Centerline:
+    """A measured centerline (what :func:`fit_modulus` needs of a StripMeasurement).
+
+    s_mm : (m,) arc length from the clamp edge, mm; centerline_mm : (m, 2) lab
+    frame, mm; confidence : (m,) weights 0-1; t_s : frame time, s (None for a
+    photo); scale_rel_std : 1-sigma relative uncertainty of the mm/px scale.
+    """
+
+    s_mm: np.ndarray
+    centerline_mm: np.ndarray
+    confidence: np.ndarray
+    t_s: float | None = None
+    scale_rel_std: float = 0.0
+
+
+def as_centerline(m, t_s=None) -> Centerline:
+    """Coerce a StripMeasurement-like object (or a Centerline) to :class:`Centerline`."""
+    xy = np.asarray(getattr(m, "centerline_mm"), float)
+    if xy.ndim != 2 or xy.shape[1] != 2 or xy.shape[0] < 5:
+        raise MeasurementError("a measured centerline needs at least 5 (x, y) points")
+    s = np.asarray(getattr(m, "s_mm", np.r_[0, np.cumsum(np.linalg.norm(np.diff(xy, axis=0),
+                                                                        axis=1))]), float)
+    conf = getattr(m, "confidence", None)
+    conf = np.ones(len(xy)) if conf is None else np.broadcast_to(np.asarray(conf, float),
+                                                                 (len(xy),)).copy()
+    ok = np.all(np.isfinite(xy), axis=1) & np.isfinite(conf) & (conf > 0)
+    if ok.sum() < 5:
+        raise MeasurementError("fewer than 5 usable centerline points")
+    rel = getattr(m, "scale_rel_std", None)
+    if rel is None:
+        mpp, mps = getattr(m, "mm_per_px", None), getattr(m, "mm_per_px_std", None)
+        rel = (mps / mpp) if (mpp and mps) else 0.0
+    t = t_s if t_s is not None else getattr(m, "t_s", None)
+    return Centerline(s[ok], xy[ok], conf[ok], None if t is None else float(t), float(rel))
+
+
+@dataclass(frozen=True)
+class SagCurve:
+    """Model mid-line: s_mm (n,), centerline_mm (n, 2), dcenterline_dE (n, 2) mm/Pa."""
+
+    s_mm: np.ndarray
+    centerline_mm: np.ndarray
+    dcenterline_dE: np.ndarray
+    state: object = None
+
+
+class RodSag:
+    """Forward model: inextensible rod elastica (:func:`elastica_sag`), analytic dc/dE."""
+
+    name = "rod-elastica"
+
+    def __init__(self, spec, n: int = 121, gravity: float = 9.81):
+        self.spec, self.n, self.gravity = spec, n, gravity
+
+    def solve(self, E, *, gravity_angle_rad=0.0, kappa0_per_mm=0.0, warm=None) -> SagCurve:
+        c = elastica_sag(self.spec, E, gravity=self.gravity, gravity_angle_rad=gravity_angle_rad,
+                         kappa0_per_mm=kappa0_per_mm, n=self.n)
+        return SagCurve(c.s_mm, c.centerline_mm, c.dcenterline_dE, None)
+
+
+class SolidSag:
+    """Forward model: the finite-element strip of :mod:`matcal.solid`.
+
+    Uniform initial curvature is not a mesh option of the solid; it is added
+    as the rod-elastica increment ``rod(E, kappa0) - rod(E, 0)`` on top of the
+    continuum shape (first order in the rod/continuum difference, O(h/L)).
+    """
+
+    name = "solid-fe"
+
+    def __init__(self, spec, element_size_mm=None, material="neo-hookean", gravity=9.81):
+        from ..solid import StripModel
+        self.spec, self.gravity = spec, gravity
+        self.model = StripModel.from_specimen(spec, material=material,
+                                              element_size_mm=element_size_mm)
+
+    def solve(self, E, *, gravity_angle_rad=0.0, kappa0_per_mm=0.0, warm=None) -> SagCurve:
+        from ..solid import solve_static
+        kw = {"gravity_angle_rad": gravity_angle_rad} if gravity_angle_rad else {}
+        st = solve_static(self.model, E, gravity=self.gravity, warm=warm, **kw)
+        xy = np.asarray(st.centerline_mm, float)
+        dxy = np.asarray(st.dcenterline_dE, float)
+        if kappa0_per_mm:
+            s = np.asarray(st.s_mm, float)
+            r1 = elastica_sag(self.spec, E, gravity=self.gravity, gravity_angle_rad=gravity_angle_rad,
+                              kappa0_per_mm=kappa0_per_mm, free_length_mm=s[-1], n=len(s))
+            r0 = elastica_sag(self.spec, E, gravity=self.gravity, gravity_angle_rad=gravity_angle_rad,
+                              free_length_mm=s[-1], n=len(s))
+            inc = r1.centerline_mm - r0.centerline_mm
+            xy = xy + np.stack([np.interp(s, r1.s_mm, inc[:, k]) for k in (0, 1)], axis=1)
+        return SagCurve(np.asarray(st.s_mm, float), xy, dxy, st)
+
+
+def default_forward(spec, model=None):
+    """``model``: a forward-model object, ``"rod"``, ``"solid"`` or None (solid if available)."""
+    if model is None or model == "solid":
+        try:
+            return SolidSag(spec)
+        except ImportError:
+            if model == "solid":
+                raise
+            log.warning("matcal.solid not available: using the rod elastica")
+            return RodSag(spec)
+    if model == "rod":
+        return RodSag(spec)
+    if not hasattr(model, "solve"):
+        raise InputError(f"unknown sag model {model!r}")
+    return model
+
+
+@dataclass(frozen=True)
+class SagFit:
+    """One fit of a :class:`SagProblem`: internal vector, result, per-frame residuals."""
+
+    x: np.ndarray
+    names: tuple
+    result: FitResult
+    residuals: tuple          # per measurement (m_j,) signed normal distances, mm
+    s_mm: tuple               # per measurement arc length of each residual
+    curves: tuple             # per measurement model curve (n, 2), mm
+    effects: tuple
+    nuisances: tuple
+
+    @property
+    def E(self) -> float:
+        return self.result.value("E")
+
+    @property
+    def rss(self) -> float:
+        r = np.concatenate(self.residuals)
+        return float(r @ r)
+
+    @property
+    def n_points(self) -> int:
+        return int(sum(len(r) for r in self.residuals))
+
+
+class SagProblem:
+    """Measured centerlines + specimen + forward model; ``fit(effects)`` refits."""
+
+    def __init__(self, measurements, spec, *, model=None, nuisances=("offset",),
+                 weights="confidence"):
+        ms = measurements if isinstance(measurements, (list, tuple)) else [measurements]
+        self.meas = [as_centerline(m) for m in ms]
+        if spec.setup.test != "sag":
+            raise InputError(f"fit_modulus needs a sag specimen, got test = {spec.setup.test!r}")
+        self.spec = spec
+        self.forward = default_forward(spec, model)
+        self.nuisances = tuple(nuisances)
+        self.w = [np.sqrt(m.confidence) if weights == "confidence" else np.ones(len(m.s_mm))
+                  for m in self.meas]
+        self.times = np.array([m.t_s if m.t_s is not None else 0.0 for m in self.meas])
+        self._cache = {}
+        self._warm = None
+        self.nsolve = 0
+
+    # ------------------------------------------------------------ parameters
+    def layout(self, effects=()):
+        names, null, bounds, units = ["lnE"], [math.log(1e6)], [(math.log(1e2), math.log(1e10))], ["1"]
+        for e in (*self.nuisances, *effects):
+            if e not in SAG_EFFECTS:
+                raise InputError(f"unknown sag effect or nuisance {e!r}")
+            n_, v_, b_, u_ = SAG_EFFECTS[e]
+            names += n_
+            null += v_
+            bounds += b_
+            units += u_
+        return names, np.array(null, float), bounds, units
+
+    def _solve(self, E, ga, k0):
+        key = (round(math.log(E), 12), round(ga, 12), round(k0, 14))
+        if key not in self._cache:
+            if len(self._cache) > 64:
+                self._cache.clear()
+            c = self.forward.solve(E, gravity_angle_rad=ga, kappa0_per_mm=k0, warm=self._warm)
+            self._warm = c.state
+            self._cache[key] = c
+            self.nsolve += 1
+        return self._cache[key]
+
+    # -------------------------------------------------------- model + jacobian
+    def model_curves(self, x, names, with_jac=True):
+        """Per measurement: curve (n, 2) and {param: dcurve (n, 2)}."""
+        p = dict(zip(names, x))
+        E0 = math.exp(p["lnE"])
+        k, rho = p.get("parallax", 1.0), p.get("rotation_rad", 0.0)
+        phi, psi = p.get("clamp_rotation_rad", 0.0), p.get("gravity_tilt_rad", 0.0)
+        k0, r = p.get("initial_curvature_per_mm", 0.0), p.get("creep_rate_per_s", 0.0)
+        off = np.array([p.get("offset_x_mm", 0.0), p.get("offset_y_mm", 0.0)])
+        ga = psi - phi
+        out = []
+        for t in self.times:
+            Ej = E0 / (1.0 + r * t)
+            base = self._solve(Ej, ga, k0)
+            R = lambda v, a=rho + phi: rotate(v, a)  # noqa: E731
+            core = R(base.centerline_mm)
+            curve = off + k * core
+            d = {}
+            if with_jac:
+                dE = k * R(base.dcenterline_dE) * Ej
+                d["lnE"] = dE
+                if "creep_rate_per_s" in p:
+                    d["creep_rate_per_s"] = -dE * t / (1.0 + r * t)
+                if "offset_x_mm" in p:
+                    d["offset_x_mm"] = np.broadcast_to([1.0, 0.0], curve.shape)
+                    d["offset_y_mm"] = np.broadcast_to([0.0, 1.0], curve.shape)
+                if "parallax" in p:
+                    d["parallax"] = core
+                perp = k * rotate(core, math.pi / 2)
+                if "rotation_rad" in p:
+                    d["rotation_rad"] = perp
+                if "gravity_tilt_rad" in p or "clamp_rotation_rad" in p:
+                    h = 1e-4
+                    dga = (self._solve(Ej, ga + h, k0).centerline_mm - base.centerline_mm) / h
+                    dga = k * R(dga)
+                    if "gravity_tilt_rad" in p:
+                        d["gravity_tilt_rad"] = dga
+                    if "clamp_rotation_rad" in p:
+                        d["clamp_rotation_rad"] = perp - dga
+                if "initial_curvature_per_mm" in p:
+                    h = 1e-5
+                    dk = (self._solve(Ej, ga, k0 + h).centerline_mm - base.centerline_mm) / h
+                    d["initial_curvature_per_mm"] = k * R(dk)
+            out.append((curve, d))
+        return out
+
+    def residual_jacobian(self, x, names):
+        rs, Js, projs = [], [], []
+        for m, w, (curve, d) in zip(self.meas, self.w, self.model_curves(x, names)):
+            pr = project_to_curve(m.centerline_mm, curve)
+            rs.append(w * pr.distance)
+            J = np.zeros((len(m.s_mm), len(names)))
+            for i, n in enumerate(names):
+                if n in d:
+                    J[:, i] = w * pr.derivative(np.asarray(d[n]))
+            Js.append(J)
+            projs.append(pr)
+        return np.concatenate(rs), np.vstack(Js), projs
+
+    # ------------------------------------------------------------------ fit
+    def initial_lnE(self) -> float:
+        """Coarse log-E scan with the rod elastica (fast), best RMS normal distance."""
+        best = (math.inf, math.log(1e6))
+        g = 9.81 * self.spec.material.density_kg_m3 * self.spec.geometry.thickness_m
+        L = self.spec.geometry.free_length_m
+        E_k1 = g * L ** 3 / self.spec.bending_stiffness_per_width(1.0)  # E for kappa = 1
+        for lk in np.linspace(math.log(0.3), math.log(3000.0), 28):
+            E = E_k1 / math.exp(lk)
+            try:
+                c = elastica_sag(self.spec, E, n=61).centerline_mm
+            except Exception:  # noqa: BLE001 - a failed scan point is skipped
+                continue
+            rr = np.concatenate([project_to_curve(m.centerline_mm, c).distance for m in self.meas])
+            v = float(np.mean(rr ** 2))
+            if v < best[0]:
+                best = (v, math.log(E))
+        return best[1]
+
+    def fit(self, effects=(), start: SagFit | None = None) -> SagFit:
+        """Least squares with the nuisances and ``effects``; start from ``start`` if given."""
+        names, x0, bounds, units = self.layout(effects)
+        if start is not None:
+            prev = dict(zip(start.names, start.x))
+            x0 = np.array([prev.get(n, v) for n, v in zip(names, x0)])
+        else:
+            x0[0] = self.initial_lnE()
+        params = [Parameter(n, float(v), b[0], b[1], unit=u)
+                  for n, v, b, u in zip(names, x0, bounds, units)]
+        memo = {}
+
+        def rj(x):
+            key = x.tobytes()
+            if key not in memo:
+                memo.clear()
+                memo[key] = self.residual_jacobian(x, names)[:2]
+            return memo[key]
+
+        raw = least_squares_fit(lambda x: rj(x)[0], params, jac=lambda x: rj(x)[1],
+                                residual_unit="mm", xtol=1e-10, ftol=1e-12, max_nfev=100,
+                                raise_on_failure=True)
+        x = np.array([raw.value(n) for n in names])
+        r, J, projs = self.residual_jacobian(x, names)
+        result = self._result(x, names, units, r, J, params)
+        curves = tuple(c for c, _ in self.model_curves(x, names, with_jac=False))
+        res = tuple(p.distance for p in projs)
+        return SagFit(x, tuple(names), result, res, tuple(m.s_mm for m in self.meas), curves,
+                      tuple(effects), self.nuisances)
+
+    # ----------------------------------------------------------- uncertainty
+    def _result(self, x, names, units, r, J, params) -> FitResult:
+        E = math.exp(x[0])
+        Jo = J.copy()
+        Jo[:, 0] /= E
+        out_names = ("E",) + tuple(names[1:])
+        cov = covariance_from_jacobian(Jo, r) * _correlation_inflation(r, self.meas)
+        fitted = {"E": Parameter("E", E, math.exp(params[0].min), math.exp(params[0].max),
+                                 unit="Pa")}
+        for p, v in zip(params[1:], x[1:]):
+            fitted[p.name] = dataclasses.replace(p, value=float(v))
+        budget = {n: {"statistical": BudgetTerm("statistical", float(math.sqrt(max(cov[i, i], 0))),
+                                                1.0, "statistical")}
+                  for i, n in enumerate(out_names)}
+        res = FitResult(params=fitted, names=out_names, covariance=cov, residual=r,
+                        residual_unit="mm", budget=budget, jacobian=Jo,
+                        statistical_covariance=cov.copy())._rebuilt(cov, budget)
+        g = self.spec.geometry
+        if g.thickness_tol_mm > 0:
+            res = res.with_input_uncertainty("thickness", {"E": -2.0 * E / g.thickness_mm},
+                                             g.thickness_tol_mm, "mm")
+        res = res.with_input_uncertainty("density", {"E": E}, DENSITY_REL_STD, "1 (relative)")
+        scale_std = max((m.scale_rel_std for m in self.meas), default=0.0)
+        if scale_std > 0:
+            projs = [project_to_curve(m.centerline_mm, c)
+                     for m, (c, _) in zip(self.meas, self.model_curves(x, names, with_jac=False))]
+            dr = np.concatenate([w * np.einsum("ij,ij->i", p.direction, m.centerline_mm)
+                                 for m, w, p in zip(self.meas, self.w, projs)])
+            sens = input_sensitivity(Jo, dr)
+            res = res.with_input_uncertainty("scale", dict(zip(out_names, sens)), scale_std,
+                                             "1 (relative)")
+        return _identifiability_notes(res, self.spec)
+
+
+def _correlation_inflation(r, meas) -> float:
+    """Variance factor (1 + rho) / (1 - rho) for lag-1 correlated residuals (>= 1)."""
+    num, den, i0 = 0.0, 0.0, 0
+    for m in meas:
+        n = len(m.s_mm)
+        seg = r[i0:i0 + n][np.argsort(m.s_mm)]
+        i0 += n
+        seg = seg - seg.mean()
+        num += float(seg[1:] @ seg[:-1])
+        den += float(seg @ seg)
+    rho = min(max(num / den if den > 0 else 0.0, 0.0), 0.95)
+    return (1.0 + rho) / (1.0 - rho)
+
+
+def _identifiability_notes(res: FitResult, spec) -> FitResult:
+    idf = res.identifiability["E"]
+    kappa = spec.heavy_elastica_number(res.value("E"))
+    stat = res.budget["E"]["statistical"].stderr / res.value("E")
+    notes = []
+    if stat > 0.05 or idf.sensitivity < 0.5 * res.rms:
+        notes.append(f"E barely determined by the shape: a 1 % change of E moves the curve by "
+                     f"{idf.sensitivity:.3g} mm RMS (residual {res.rms:.3g} mm, statistical "
+                     f"stderr {100 * stat:.1f} %); wL^3/EI = {kappa:.0f}: a shorter overhang "
+                     f"determines E better (see `matcal plan`)")
+    elif kappa > 300:
+        notes.append(f"wL^3/EI = {kappa:.0f}: the strip hangs nearly straight down; E rests on "
+                     "the curve near the clamp")
+    return res.with_warning(*notes) if notes else res
+
+
+def fit_modulus(measurements, spec, *, model=None, nuisances=("offset",), effects=(),
+                start=None) -> FitResult:
+    """E from one or several measured sag centerlines.
+
+    Parameters
+    ----------
+    measurements : StripMeasurement-like or list of them
+        Objects with ``centerline_mm`` (m, 2) lab frame, ``s_mm`` (m,),
+        ``confidence`` (m,), optionally ``t_s`` and ``scale_rel_std`` (or
+        ``mm_per_px``/``mm_per_px_std``). Several frames are fitted jointly
+        (one E; with ``effects=("creep",)`` E is the modulus at t = 0).
+    spec : Specimen
+        A sag specimen.
+    model : forward model, "rod", "solid" or None
+        None: the finite-element strip (:class:`SolidSag`) if available.
+    nuisances : tuple of str
+        From ``offset`` (2 parameters) and ``rotation``.
+    effects : tuple of str
+        Diagnosis effects to include (see :data:`SAG_EFFECTS`).
+
+    Returns
+    -------
+    FitResult
+        ``E`` (Pa) with total stderr/ci95 and budget (statistical, thickness,
+        density, scale), nuisance/effect parameters, normal-distance residual (mm).
+    """
+    return SagProblem(measurements, spec, model=model, nuisances=nuisances).fit(
+        effects, start=start).result
