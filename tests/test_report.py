@@ -84,7 +84,7 @@ def test_diagnosis_words_and_numbers(tmp_path):
     html = write_report(diagnosed_sag_record(), tmp_path).read_text()
     assert "Found parallax: strip lengths scaled by 1.0210 ± 0.0020" in html
     assert "residual RMS 0.41 → 0.04 mm" in html
-    assert "930.0 kPa" in html and "very strong evidence" in html
+    assert "0.9300 MPa" in html and "very strong evidence" in html
 
 
 @pytest.mark.parametrize("effects, unexplained, expected", [
@@ -203,3 +203,40 @@ def test_summary_lines_plain_words():
     assert lines[0].startswith("A free-vibration decay test of 'test-decay'")
     assert any(line.startswith("Rayleigh mass-proportional damping α = 0.200 ± 0.010 1/s")
                for line in lines)
+
+
+def test_report_from_a_real_sag_fit(tmp_path):
+    """fit_modulus (rod model) on an elastica with 2.1 % parallax -> record -> report."""
+    modulus = pytest.importorskip("matcal.fit.modulus")
+    from matcal.fit.geometry import elastica_sag
+    from matcal.record import build_record, load_record, write_record
+    from conftest import make_specimen
+    spec = make_specimen("sag")
+    truth = elastica_sag(spec, 1.0e6, n=121)
+    rng = np.random.default_rng(3)
+    xy = truth.centerline_mm * 1.021 + rng.normal(0, 0.03, truth.centerline_mm.shape)
+    prob = modulus.SagProblem(modulus.Centerline(s_mm=truth.s_mm, centerline_mm=xy,
+                                                 confidence=np.ones(len(xy))), spec, model="rod")
+    naive, fixed = prob.fit(()), prob.fit(("parallax",))
+    res = fixed.result
+    diag = {"effects": [{"name": "parallax", "value": res.value("parallax"), "unit": "1",
+                         "stderr": res.stderr("parallax"), "delta_bic": -100.0}],
+            "before": {"residual_rms_mm": naive.result.rms, "parameters": {"E": naive.E}},
+            "after": {"residual_rms_mm": res.rms, "parameters": {"E": fixed.E}},
+            "unexplained_structure": False}
+    rec = build_record(spec, "sag", {"kinematics": "large-deformation", "material": "rod"},
+                       res, res, {"scale_mm_per_px": 0.1}, diagnosis=diag, command="test",
+                       series={"s_mm": fixed.s_mm[0], "measured_centerline_mm": xy,
+                               "model_centerline_mm": fixed.curves[0],
+                               "residual_mm": fixed.residuals[0],
+                               "before_model_centerline_mm": naive.curves[0],
+                               "before_residual_mm": naive.residuals[0], "noise_mm": 0.03})
+    rec = load_record(write_record(rec, tmp_path / "calibration.json"))
+    html = _check_page(write_report(rec, tmp_path / "report"))
+    E = rec["parameters"]["E"]
+    assert E["ci95"][0] < 1.0e6 < E["ci95"][1]                      # truth inside the interval
+    assert format_value(E["value"], E["stderr"], "Pa") in html
+    assert rec["fit"]["residual_rms_mm"] == pytest.approx(res.rms)
+    assert {"thickness", "statistical"} <= set(E["budget"])
+    assert (tmp_path / "report" / "diagnosis.png").exists()
+    assert f"{100 * E['budget']['thickness']['share']:.1f} %" in html

@@ -19,7 +19,7 @@ import numpy as np
 
 from ..atomic import atomic_write_text, check_writable
 from ..errors import InputError
-from ..record import validate_record
+from ..record import PARAMETER_UNITS, validate_record
 from . import plots
 
 __all__ = ["write_report", "render_figures", "render_html", "summary_lines",
@@ -34,7 +34,14 @@ FIGURE_NAMES = ("overlay.png", "centerline.png", "residual.png", "decay.png",
 
 _PARAM_TEXT = {"E": "Young's modulus E", "alpha": "Rayleigh mass-proportional damping α",
                "beta": "Rayleigh stiffness-proportional damping β",
-               "tau": "Kelvin–Voigt retardation time τ"}
+               "tau": "Kelvin–Voigt retardation time τ",
+               "offset_x_mm": "shift of the model curve along x (nuisance)",
+               "offset_y_mm": "shift of the model curve along y (nuisance)",
+               "rotation_rad": "camera roll (nuisance)", "parallax": "length scale (parallax)",
+               "clamp_rotation_rad": "root angle at a compliant clamp",
+               "gravity_tilt_rad": "tilt of gravity from the grid vertical",
+               "initial_curvature_per_mm": "stress-free initial curvature",
+               "creep_rate_per_s": "creep rate of the modulus"}
 _EFFECT_TEXT = {
     "parallax": "strip lengths scaled by {v}",
     "clamp_rotation": "compliant clamp, root rotation parameter {v}",
@@ -47,6 +54,18 @@ _EFFECT_TEXT = {
     "gravity_prestress": "gravity prestress (self-weight tension stiffens the strip), {v}",
 }
 _SI_PREFIX = {"Pa": [(1e9, "GPa"), (1e6, "MPa"), (1e3, "kPa"), (1.0, "Pa")]}
+
+
+def _is_material(name: str) -> bool:
+    """E and damping parameters (as opposed to nuisance and effect parameters)."""
+    return name in PARAMETER_UNITS or name.startswith(("G_", "tau_"))
+
+
+def _material_or_all(params: Mapping) -> dict:
+    """The material parameters that carry a budget, or every parameter with one."""
+    with_budget = {n: p for n, p in params.items() if p.get("budget")}
+    mat = {n: p for n, p in with_budget.items() if _is_material(n)}
+    return mat or with_budget
 
 
 # ================================================================== entry point
@@ -125,8 +144,9 @@ def render_figures(record: Mapping, out_dir, frame=None) -> list:
         figs += _sag_figures(record, s, out, frame)
     else:
         figs += _decay_figures(record, s, out)
-    if any(p.get("budget") for p in record["parameters"].values()):
-        figs.append(("Uncertainty budget", plots.plot_budget(record["parameters"], out / "budget.png"),
+    budgeted = _material_or_all(record["parameters"])
+    if budgeted:
+        figs.append(("Uncertainty budget", plots.plot_budget(budgeted, out / "budget.png"),
                      "Share of each parameter's variance carried by each input."))
     diag = _diagnosis_figure(record, s, out, frame)
     if diag:
@@ -250,7 +270,7 @@ def format_value(value, stderr=None, unit: str = "", like=None) -> str:
     """
     if value is None:
         return "—"
-    scale, u = _prefix(unit, value if like is None else like)
+    scale, u = _prefix("" if unit == "1" else unit, value if like is None else like)
     v = value / scale
     if stderr is None or not math.isfinite(stderr) or stderr <= 0:
         return f"{v:#.4g} {u}".strip()
@@ -260,7 +280,7 @@ def format_value(value, stderr=None, unit: str = "", like=None) -> str:
 
 def _prefix(unit, like):
     for f, name in _SI_PREFIX.get(unit, []):
-        if abs(like) >= f:
+        if abs(like) >= 0.5 * f:
             return f, name
     return 1.0, unit
 
@@ -281,14 +301,26 @@ def _interval(ci, unit, value=None, stderr=None) -> str:
     return f"{ci[0] / scale:#.4g} – {ci[1] / scale:#.4g} {u}".strip()
 
 
+def _si(v) -> str:
+    """A plain SI number: 4 significant digits, exponent form when large or small."""
+    return f"{v:.4e}" if v != 0 and not 1e-3 <= abs(v) < 1e4 else f"{v:#.5g}"
+
+
 def _num(x, digits=3) -> str:
     return "—" if x is None else f"{x:.{digits}g}"
 
 
-def determination(p: Mapping) -> str:
-    """How well a record parameter is determined, in words."""
+def determination(p: Mapping, name: str | None = None) -> str:
+    """How well a record parameter is determined, in words.
+
+    A nuisance or effect parameter (``name`` not E or a damping parameter)
+    whose value is within 2σ of zero is called "consistent with zero".
+    """
     if p.get("fixed"):
         return "fixed (not fitted)"
+    if name is not None and not _is_material(name) and p.get("stderr") is not None \
+            and abs(p["value"]) <= 2 * p["stderr"]:
+        return "consistent with zero (|value| < 2σ)"
     if p.get("identified") is False or p.get("stderr") is None:
         return "not determined by these data"
     rel = p["stderr"] / abs(p["value"]) if p["value"] else math.inf
@@ -359,7 +391,10 @@ def _what_was_measured(rec) -> str:
 def summary_lines(rec: Mapping) -> list:
     """The plain-word summary: what was measured, values, quality, warnings."""
     lines = [_what_was_measured(rec)]
+    others = [n for n in rec["parameters"] if not _is_material(n)]
     for name, p in rec["parameters"].items():
+        if not _is_material(name):
+            continue
         if p.get("fixed"):
             lines.append(f"{_PARAM_TEXT.get(name, name)} was held at "
                          f"{format_value(p['value'], None, p['unit'])} (not fitted).")
@@ -369,7 +404,10 @@ def summary_lines(rec: Mapping) -> list:
                   if ci else "")
         main = _main_contributor(p)
         lines.append(f"{_PARAM_TEXT.get(name, name)} = {format_value(p['value'], p['stderr'], p['unit'])}"
-                     f" (1σ{ci_txt}): {determination(p)}" + (f"; {main}." if main else "."))
+                     f" (1σ{ci_txt}): {determination(p, name)}" + (f"; {main}." if main else "."))
+    if others:
+        lines.append(f"Also fitted: {', '.join(others)} (nuisance and effect parameters, see the "
+                     "table).")
     lines += _measurement_lines(rec)
     return lines
 
@@ -397,7 +435,7 @@ def _measurement_lines(rec):
 def _warnings(rec, notes) -> list:
     w = [str(x) for x in rec["fit"].get("warnings", [])]
     for name, p in rec["parameters"].items():
-        if p.get("identified") is False:
+        if p.get("identified") is False and _is_material(name):
             w.append(f"{name} is not determined by these data (reported for completeness only).")
     d = rec.get("diagnosis")
     if d and d["unexplained_structure"]:
@@ -453,16 +491,14 @@ def _parameter_section(rec) -> list:
         rows.append("<tr>" + "".join([
             f"<td><b>{e(name)}</b></td>", f"<td>{e(_PARAM_TEXT.get(name, ''))}</td>",
             f"<td class='num'>{e(format_value(p['value'], p.get('stderr'), p['unit']))}</td>",
-            f"<td class='num'>{p['value']:.6g} {e(p['unit'])}</td>",
+            f"<td class='num'>{_si(p['value'])} {e(p['unit'] if p['unit'] != '1' else '')}</td>",
             f"<td class='num'>{e(_interval(ci, p['unit'], p['value'], p.get('stderr')))}</td>",
-            f"<td>{e(determination(p))}</td>"]) + "</tr>")
+            f"<td>{e(determination(p, name))}</td>"]) + "</tr>")
     out = ["<h2>Parameters</h2><table><tr><th>name</th><th>meaning</th><th>value ± 1σ</th>"
            "<th>value (SI)</th><th>95 % interval</th><th>how well determined</th></tr>",
            *rows, "</table>"]
-    for name, p in ps.items():
-        b = p.get("budget")
-        if not b:
-            continue
+    for name, p in _material_or_all(ps).items():
+        b = p["budget"]
         terms = sorted(b.items(), key=lambda kv: -(plots._shares({0: kv[1]}).get(0, 0.0)))
         out.append(f"<p><b>Uncertainty budget of {e(name)}</b></p><table><tr><th>input</th>"
                    "<th>kind</th><th>1σ contribution</th><th>share of variance</th></tr>")
@@ -498,8 +534,9 @@ def _diagnosis_section(rec) -> list:
     for n in names:
         unit = rec["parameters"].get(n, {}).get("unit", "")
         b, a = d["before"]["parameters"].get(n), d["after"]["parameters"].get(n)
-        out.append(f"<tr><td>{e(n)}</td><td class='num'>{e(format_value(b, None, unit))}</td>"
-                   f"<td class='num'>{e(format_value(a, None, unit))}</td></tr>")
+        like = rec["parameters"].get(n, {}).get("value", a if a is not None else b)
+        out.append(f"<tr><td>{e(n)}</td><td class='num'>{e(format_value(b, None, unit, like))}</td>"
+                   f"<td class='num'>{e(format_value(a, None, unit, like))}</td></tr>")
     out.append("</table>")
     return out
 

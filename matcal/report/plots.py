@@ -144,11 +144,10 @@ def plot_overlay(frame_bgr: np.ndarray, curves_px: Mapping[str, np.ndarray], pat
 
 def _draw_role(ax, x, y, label, overlay=False):
     if label == "measured":
-        ax.plot(x, y, ".", ms=2.5, color="#00b7d4" if overlay else COLORS["measured"],
-                label="measured", zorder=5)
+        ax.plot(x, y, "o", ms=3.5 if overlay else 2.5, mew=0, alpha=0.55 if overlay else 0.8,
+                color="#00b7d4" if overlay else COLORS["measured"], label="measured", zorder=3)
     elif label == "model":
-        ax.plot(x, y, "-", lw=1.6, color=COLORS["model"], label="model (fit)", zorder=4,
-                alpha=0.9)
+        ax.plot(x, y, "-", lw=1.3, color=COLORS["model"], label="model (fit)", zorder=4)
     else:
         ax.plot(x, y, "--", lw=1.4, color=COLORS["before"], label=label, zorder=2)
 
