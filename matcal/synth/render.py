@@ -1,0 +1,650 @@
+"""Render synthetic sag photos/videos and decay videos with a ground-truth sidecar.
+
+The paper is drawn by inverse mapping: every sub-sample of every pixel is
+traced back through the lens (radial distortion inverted) onto the paper and
+the printed lines are evaluated there analytically (box-filtered line
+coverage), so the line positions are exact. The strip and the clamp are
+polygons in the lab frame, mapped to the strip plane (parallax) and through
+the lens, filled at ``strip_supersample`` x resolution and area-averaged.
+Motion blur averages the strip coverage over sub-frames of the exposure;
+light, paper texture, shot + read noise and encoding come last.
+
+Frames are generated and written one at a time. Each call writes the media
+and ``<media>.truth.json`` (see docs/synth.md for the keys).
+"""
+from __future__ import annotations
+
+import json
+import logging
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..atomic import atomic_write_text, check_writable
+from ..errors import InputError
+from .camera import SynthCamera
+from .effects import apply_creep, effects_of_kind, effects_to_truth, parse_effects
+from .scene import (RenderOptions, Scene, clamp_polygon_lab, default_scene,
+                    strip_look, strip_outline_lab)
+
+__all__ = ["Truth", "render_sag", "render_decay", "truth_path", "load_truth", "render_paper",
+           "apply_optics",
+           "default_camera", "prepare_scene"]
+
+log = logging.getLogger(__name__)
+
+TRUTH_SCHEMA = "matcal.synth.truth/1"
+_IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
+_VIDEO_CODECS = {".mp4": "mp4v", ".mkv": "FFV1", ".avi": "FFV1", ".mov": "mp4v"}
+
+
+def truth_path(media_path) -> Path:
+    """Sidecar path of a rendered media file: ``<media>.truth.json``."""
+    p = Path(media_path)
+    return p.with_name(p.name + ".truth.json")
+
+
+@dataclass(frozen=True)
+class Truth:
+    """What was rendered (also written as JSON next to the media).
+
+    Attributes
+    ----------
+    media_path, truth_path : Path
+    kind : str ("sag" | "decay")
+    t_s : (nf,) ndarray, s -- frame timestamps (exposure centres), 0 for the first
+    centerlines_mm : (nf, n, 2) ndarray, lab frame mm
+    centerlines_px : (nf, n, 2) ndarray, px (image, distorted)
+    tip_mm, tip_px : (nf, 2) ndarray
+    data : dict -- the full JSON content
+    """
+
+    media_path: Path
+    truth_path: Path
+    kind: str
+    t_s: np.ndarray
+    centerlines_mm: np.ndarray
+    centerlines_px: np.ndarray
+    tip_mm: np.ndarray
+    tip_px: np.ndarray
+    data: dict = field(repr=False)
+
+    @property
+    def camera(self) -> SynthCamera:
+        return SynthCamera.from_dict(self.data["camera"])
+
+    @property
+    def scene(self) -> Scene:
+        d = dict(self.data["scene"])
+        d.pop("lab_to_paper")
+        return Scene(**d)
+
+
+def load_truth(path) -> Truth:
+    """Read a truth sidecar (the ``.truth.json`` itself or the media path)."""
+    p = Path(path)
+    if not p.name.endswith(".truth.json"):
+        p = truth_path(p)
+    if not p.is_file():
+        raise InputError(f"truth file not found: {p}")
+    d = json.loads(p.read_text())
+    return Truth(media_path=p.with_name(d["media"]), truth_path=p, kind=d["kind"],
+                 t_s=np.asarray(d["frames"]["t_s"]),
+                 centerlines_mm=np.asarray(d["centerlines_mm"]),
+                 centerlines_px=np.asarray(d["centerlines_px"]),
+                 tip_mm=np.asarray(d["tip_mm"]), tip_px=np.asarray(d["tip_px"]), data=d)
+
+
+# ---------------------------------------------------------------- framing
+def _extent_lab(spec, orientation: str) -> np.ndarray:
+    """Lab-frame box [xmin, xmax, ymin, ymax] mm the picture must show."""
+    g = spec.geometry
+    L, c, m = g.free_length_mm, g.clamp_mm, 8.0
+    if orientation == "decay-top":
+        return np.array([-0.45 * L - m, 0.45 * L + m, -L - m, c + m])
+    return np.array([-c - m, L + m, -L - m, 0.25 * L + m])
+
+
+def default_camera(spec, scene: Scene | None = None, width_px: int = 1280,
+                   height_px: int = 720, distance_mm: float = 400.0, **kw) -> SynthCamera:
+    """A camera framing the specimen (clamp to tip with margins), untilted by default.
+
+    The scale is chosen so the lab box of the test fits, rounded up to
+    0.005 mm/px; extra keywords (tilts, k1, k2, ...) go to :class:`SynthCamera`.
+    """
+    scene = scene or default_scene(spec)
+    box = _extent_lab(spec, scene.orientation)
+    corners = np.array([[box[0], box[2]], [box[1], box[2]], [box[1], box[3]], [box[0], box[3]]])
+    uv = scene.to_paper(corners)
+    span = uv.max(axis=0) - uv.min(axis=0)
+    mmpp = np.ceil(max(span[0] / width_px, span[1] / height_px) / 0.005) * 0.005
+    look = tuple(0.5 * (uv.max(axis=0) + uv.min(axis=0)))
+    return SynthCamera.from_scale(mmpp, distance_mm=distance_mm, width_px=width_px,
+                                  height_px=height_px, look_at_mm=look, **kw)
+
+
+def prepare_scene(spec, camera: SynthCamera | None, effects, scene: Scene | None):
+    """Parse effects and apply the image ones to the scene -> (camera, scene, effects)."""
+    eff = parse_effects(effects)
+    scene = scene or default_scene(spec)
+    img = effects_of_kind(eff, "image")
+    if "gravity_tilt" in img:
+        scene = scene.replace(gravity_tilt_deg=img["gravity_tilt"])
+    camera = camera or default_camera(spec, scene)
+    if "parallax" in img:
+        scene = scene.replace(strip_depth_mm=camera.depth_for_parallax(img["parallax"]))
+    return camera, scene, eff
+
+
+# ---------------------------------------------------------------- paper
+def _line_profile(width: float, sigma: float, blur: float):
+    """Coverage of a printed line vs distance ``d`` from its centre line, mm -> 0..1.
+
+    ``width`` convolved with the lens PSF (Gaussian ``sigma`` mm) when
+    ``sigma > 0``, else a box ramp of ``blur`` mm (sub-sample anti-aliasing).
+    Tabulated once; evaluated by interpolation.
+    """
+    from scipy.special import erf
+
+    reach = 0.5 * width + (6.0 * sigma if sigma > 0 else blur)
+    d = np.linspace(0.0, reach, 4001)
+    if sigma > 0:
+        k = 1.0 / (np.sqrt(2.0) * sigma)
+        c = 0.5 * (erf((0.5 * width - d) * k) + erf((0.5 * width + d) * k))
+    else:
+        c = np.clip((0.5 * width - d) / blur + 0.5, 0.0, 1.0)
+    return lambda x, pitch: np.interp(np.abs(x - pitch * np.round(x / pitch)), d, c, right=0.0)
+
+
+def render_paper(camera: SynthCamera, pitch_mm: float, opts: RenderOptions) -> np.ndarray:
+    """Graph paper as the camera sees it (no light/noise), (H, W, 3) float32 BGR.
+
+    Each printed line is its width convolved with the lens PSF, sampled at
+    sub-samples and area-averaged (pixel integration), in that physical order.
+    Paper coordinates are traced exactly at every pixel centre; the
+    ``supersample**2`` sub-samples of a pixel use the local Jacobian of that
+    map (its curvature over one pixel is below 1e-6 mm for these cameras).
+    """
+    W, H, ss = camera.width_px, camera.height_px, opts.supersample
+    paper = np.asarray(opts.paper_bgr, np.float32)
+    t_minor = 1.0 - np.asarray(opts.minor_bgr, np.float32) / paper
+    t_major = 1.0 - np.asarray(opts.major_bgr, np.float32) / paper
+    major = pitch_mm * opts.major_every
+    mmpp = camera.mm_per_px()
+    sigma = opts.optics_blur_px * mmpp
+    prof_M = _line_profile(opts.major_width_mm, sigma, mmpp / ss)
+    prof_m = _line_profile(opts.minor_width_mm, sigma, mmpp / ss)
+    y, x = np.mgrid[0:H, 0:W].astype(float)
+    uv = camera.unproject(np.stack([x, y], axis=-1))
+    du_dx = np.gradient(uv, axis=1)
+    du_dy = np.gradient(uv, axis=0)
+    acc = np.zeros((H, W, 3), np.float32)
+    offs = (np.arange(ss) + 0.5) / ss - 0.5
+    for ox in offs:
+        for oy in offs:
+            q = uv + ox * du_dx + oy * du_dy
+            t = np.ones((H, W, 3), np.float32)
+            for k in range(2):
+                cM = prof_M(q[..., k], major).astype(np.float32)
+                cm = prof_m(q[..., k], pitch_mm).astype(np.float32)
+                is_major = np.abs(np.round(q[..., k] / pitch_mm)) % opts.major_every == 0
+                cm[is_major] = 0.0
+                t *= (1.0 - cM[..., None] * t_major) * (1.0 - cm[..., None] * t_minor)
+            acc += t
+    return acc * (paper / (ss * ss))
+
+
+def apply_optics(cov: np.ndarray, opts: RenderOptions) -> np.ndarray:
+    """Lens PSF (Gaussian, ``opts.optics_blur_px``) on a coverage map (strip, clamp)."""
+    import cv2
+
+    if opts.optics_blur_px <= 0:
+        return cov
+    return cv2.GaussianBlur(cov, (0, 0), opts.optics_blur_px, borderType=cv2.BORDER_REPLICATE)
+
+
+def light_field(camera: SynthCamera, opts: RenderOptions, rng) -> np.ndarray:
+    """Illumination x paper texture gain, (H, W) float32 (1 = nominal)."""
+    import cv2
+
+    W, H = camera.width_px, camera.height_px
+    y, x = np.mgrid[0:H, 0:W].astype(np.float32)
+    xr, yr = x / (W - 1) - 0.5, y / (H - 1) - 0.5
+    g = 1.0 - opts.vignetting * (xr * xr + yr * yr) / 0.5
+    g *= 1.0 - opts.light_gradient * (0.6 * xr + 0.4 * yr)
+    if opts.texture > 0:
+        tex = rng.standard_normal((H, W)).astype(np.float32)
+        tex = cv2.GaussianBlur(tex, (0, 0), 1.2) * 3.0 + cv2.GaussianBlur(
+            rng.standard_normal((H, W)).astype(np.float32), (0, 0), 12.0) * 20.0
+        g *= 1.0 + opts.texture * tex / max(tex.std(), 1e-6)
+    return g.astype(np.float32)
+
+
+# ---------------------------------------------------------------- polygons
+def _polygon_px(camera, scene, poly_lab):
+    return camera.project(scene.to_paper(poly_lab), h_mm=scene.strip_depth_mm)
+
+
+#: cv2.fillPoly fills sub-pixels whose centres lie up to about half a sub-pixel
+#: outside an edge; polygons are inset by this much first (see tests).
+_FILL_BIAS_SUBPX = 0.5
+
+
+def _inset_px(poly: np.ndarray, d: float) -> np.ndarray:
+    """Move every edge of a closed polygon inwards by ``d`` px (mitred corners)."""
+    p = np.asarray(poly, float)
+    keep = np.hypot(*(np.roll(p, -1, axis=0) - p).T) > 1e-9
+    p = p[keep]
+    area2 = np.sum(p[:, 0] * np.roll(p[:, 1], -1) - np.roll(p[:, 0], -1) * p[:, 1])
+    e = np.roll(p, -1, axis=0) - p
+    n = np.column_stack([e[:, 1], -e[:, 0]]) / np.hypot(e[:, 0], e[:, 1])[:, None]
+    n *= -np.sign(area2)                     # inward normals
+    n_prev = np.roll(n, 1, axis=0)
+    m = (n + n_prev) / (1.0 + np.sum(n * n_prev, axis=1))[:, None]
+    return p + d * m
+
+
+def _cover(polys_px: list, box, ss: int) -> np.ndarray:
+    """Area coverage (0-1) of filled pixel polygons in ``box`` = (x0, y0, w, h)."""
+    import cv2
+
+    x0, y0, w, h = box
+    canvas = np.zeros((h * ss, w * ss), np.uint8)
+    shift = 8
+    pts = [np.round(((_inset_px(p, _FILL_BIAS_SUBPX / ss) - [x0, y0] + 0.5) * ss - 0.5)
+                    * (1 << shift)).astype(np.int32) for p in polys_px]
+    cv2.fillPoly(canvas, pts, 255, lineType=cv2.LINE_8, shift=shift)
+    return cv2.resize(canvas.astype(np.float32) / 255.0, (w, h), interpolation=cv2.INTER_AREA)
+
+
+def _box(polys_px: list, camera, pad: int = 6):
+    allp = np.vstack(polys_px)
+    x0 = int(np.clip(np.floor(allp[:, 0].min()) - pad, 0, camera.width_px))
+    y0 = int(np.clip(np.floor(allp[:, 1].min()) - pad, 0, camera.height_px))
+    x1 = int(np.clip(np.ceil(allp[:, 0].max()) + pad, 0, camera.width_px))
+    y1 = int(np.clip(np.ceil(allp[:, 1].max()) + pad, 0, camera.height_px))
+    return x0, y0, max(x1 - x0, 0), max(y1 - y0, 0)
+
+
+def _dense(centerline: np.ndarray, step_mm: float = 0.2) -> np.ndarray:
+    """Smooth (cubic spline in arc length) resampling of a centerline, keeps its points."""
+    from scipy.interpolate import CubicSpline
+
+    c = np.asarray(centerline, float)
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(c, axis=0).T))])
+    if len(c) < 4 or s[-1] <= 0:
+        return c
+    n = max(int(np.ceil(s[-1] / step_mm)), len(c))
+    si = np.union1d(np.linspace(0, s[-1], n + 1), s)
+    return CubicSpline(s, c, axis=0)(si)
+
+
+class _Composer:
+    """Static background + per-frame strip compositing + noise + light."""
+
+    def __init__(self, spec, camera, scene, opts, seed):
+        self.spec, self.camera, self.scene, self.opts = spec, camera, scene, opts
+        self.kind, self.bgr, self.alpha = strip_look(opts, spec.material.name)
+        rng = np.random.default_rng([seed, 0])
+        self.paper = render_paper(camera, spec.setup.grid_pitch_mm, opts)
+        self.gain = light_field(camera, opts, rng)
+        clamp = _polygon_px(camera, scene, clamp_polygon_lab(spec, scene))
+        self.clamp_box = _box([clamp], camera)
+        self.clamp_cov = apply_optics(_cover([clamp], self.clamp_box, opts.strip_supersample), opts)
+        self.seed = seed
+
+    def strip_polys(self, centerline):
+        g = self.spec.geometry
+        c = _dense(centerline)
+        outer = strip_outline_lab(c, g.thickness_mm, g.clamp_mm, self.scene.orientation)
+        polys = [_polygon_px(self.camera, self.scene, outer)]
+        if self.kind == "translucent" and self.opts.rim_mm > 0:
+            inner = strip_outline_lab(c, g.thickness_mm, g.clamp_mm, self.scene.orientation,
+                                      inset_mm=self.opts.rim_mm)
+            polys.append(_polygon_px(self.camera, self.scene, inner))
+        return polys
+
+    def frame(self, sub_centerlines: list, index: int) -> np.ndarray:
+        """Render one frame from the centerlines of its exposure sub-frames -> uint8 BGR."""
+        polys = [self.strip_polys(c) for c in sub_centerlines]
+        box = _box([p for ps in polys for p in ps], self.camera)
+        ss = self.opts.strip_supersample
+        x0, y0, w, h = box
+        img = self.paper.copy()
+        if w > 0 and h > 0:
+            cov = apply_optics(np.mean([_cover(ps[:1], box, ss) for ps in polys], axis=0), self.opts)
+            rim = 0.0
+            if len(polys[0]) > 1:
+                rim = cov - apply_optics(np.mean([_cover(ps[1:], box, ss) for ps in polys], axis=0),
+                                         self.opts)
+            self._composite(img[y0:y0 + h, x0:x0 + w], cov, rim, box)
+        cx0, cy0, cw, ch = self.clamp_box
+        if cw > 0 and ch > 0:
+            sub = img[cy0:cy0 + ch, cx0:cx0 + cw]
+            a = self.clamp_cov[..., None]
+            shade = np.linspace(1.0, 1.0 - self.opts.clamp_shading, ch, dtype=np.float32)[:, None, None]
+            sub[:] = sub * (1 - a) + a * np.asarray(self.opts.clamp_bgr, np.float32) * shade
+        img *= self.gain[..., None]
+        return self._sensor(img, index)
+
+    def _composite(self, sub, cov, rim, box):
+        x0, y0, w, h = box
+        col = np.broadcast_to(np.asarray(self.bgr, np.float32), sub.shape).copy()
+        if self.kind == "opaque" and self.opts.shading > 0:
+            yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
+            col *= (1.0 - self.opts.shading * np.sin(0.011 * (xx + x0) + 0.007 * (yy + y0)))[..., None]
+        a = (self.alpha * cov)[..., None]
+        sub[:] = sub * (1 - a) + col * a
+        if not np.isscalar(rim):
+            sub *= (1.0 - self.opts.rim_darkening * np.clip(rim, 0, 1))[..., None]
+
+    def _sensor(self, img, index):
+        o = self.opts
+        if o.read_noise > 0 or o.shot_noise > 0:
+            rng = np.random.default_rng([self.seed, 1, index])
+            sigma = np.sqrt(o.read_noise ** 2 + o.shot_noise * np.clip(img, 0, None))
+            img = img + sigma * rng.standard_normal(img.shape, dtype=np.float32)
+        return np.clip(np.rint(img), 0, 255).astype(np.uint8)
+
+
+# ---------------------------------------------------------------- media
+class _Writer:
+    """Writes frames one at a time to an image, a video or a PNG directory; atomic."""
+
+    def __init__(self, out_path: Path, fps: float, opts: RenderOptions, size, n_expected: int):
+        self.out, self.fps, self.opts, self.size = out_path, fps, opts, size
+        suf = out_path.suffix.lower()
+        if suf in _IMAGE_SUFFIXES:
+            if n_expected != 1:
+                raise InputError(f"{out_path}: an image holds one frame; use .mp4/.mkv/.avi "
+                                 "or a directory for a video")
+            self.kind = "image"
+        elif suf in _VIDEO_CODECS:
+            self.kind = "video"
+        elif suf == "":
+            self.kind = "frames"
+        else:
+            raise InputError(f"{out_path}: unknown media type {suf!r} (use .png/.jpg, "
+                             ".mp4/.mkv/.avi, or a directory name for PNG frames)")
+        out_path.parent.mkdir(parents=True, exist_ok=True)
+        self.n = 0
+        self._vw = None
+        if self.kind == "frames":
+            self.tmp = Path(tempfile.mkdtemp(prefix=f".{out_path.name}.", dir=out_path.parent))
+        else:
+            fd, tmp = tempfile.mkstemp(prefix=f".{out_path.stem}.", suffix=suf, dir=out_path.parent)
+            os.close(fd)
+            self.tmp = Path(tmp)
+
+    def write(self, frame: np.ndarray) -> None:
+        import cv2
+
+        if self.kind == "image":
+            params = ([cv2.IMWRITE_JPEG_QUALITY, int(self.opts.jpeg_quality)]
+                      if self.out.suffix.lower() in (".jpg", ".jpeg") else [])
+            if not cv2.imwrite(str(self.tmp), frame, params):
+                raise InputError(f"{self.out}: could not write the image")
+        elif self.kind == "frames":
+            cv2.imwrite(str(self.tmp / f"frame_{self.n:05d}.png"), frame)
+        else:
+            if self._vw is None:
+                code = self.opts.codec or _VIDEO_CODECS[self.out.suffix.lower()]
+                self._vw = cv2.VideoWriter(str(self.tmp), cv2.VideoWriter_fourcc(*code),
+                                           float(self.fps), self.size)
+                if not self._vw.isOpened():
+                    raise InputError(f"{self.out}: OpenCV cannot encode {code!r} video here")
+            self._vw.write(frame)
+        self.n += 1
+
+    def commit(self, force: bool) -> None:
+        import shutil
+
+        if self._vw is not None:
+            self._vw.release()
+        check_writable(self.out, force)
+        if self.kind == "frames" and self.out.exists():
+            shutil.rmtree(self.out)
+        os.replace(self.tmp, self.out)
+
+    def abort(self) -> None:
+        import shutil
+
+        if self._vw is not None:
+            self._vw.release()
+        if self.tmp.is_dir():
+            shutil.rmtree(self.tmp, ignore_errors=True)
+        elif self.tmp.exists():
+            self.tmp.unlink()
+
+
+def _run_frames(composer, writer, frame_subs, force):
+    """Render and write each frame from an iterator of sub-frame centerline lists."""
+    try:
+        for i, subs in enumerate(frame_subs):
+            writer.write(composer.frame(subs, i))
+        writer.commit(force)
+    except BaseException:
+        writer.abort()
+        raise
+
+
+# ---------------------------------------------------------------- truth
+def _r(a, nd=5):
+    return np.round(np.asarray(a, float), nd).tolist()
+
+
+def _build_truth(kind, spec, camera, scene, opts, eff, seed, out, writer_kind, fps, t_s,
+                 centerlines, extra) -> Truth:
+    depth = scene.strip_depth_mm
+    c_paper = scene.to_paper(centerlines)
+    c_px = camera.project(c_paper, h_mm=depth)
+    tip = centerlines[:, -1]
+    tip_px = c_px[:, -1]
+    origin_uv = np.asarray(scene.origin_paper_mm)
+    data = {
+        "schema": TRUTH_SCHEMA, "kind": kind, "media": out.name, "media_kind": writer_kind,
+        "seed": int(seed), "specimen": spec.to_dict(),
+        "camera": camera.to_dict(),
+        "scale": {
+            "mm_per_px_paper": camera.mm_per_px(),
+            "mm_per_px_strip": camera.mm_per_px(h_mm=depth),
+            "mm_per_px_paper_at_clamp": camera.mm_per_px(origin_uv),
+            "mm_per_px_strip_at_clamp": camera.mm_per_px(origin_uv, h_mm=depth),
+            "strip_depth_mm": depth, "parallax_factor": camera.parallax_factor(depth),
+            "homography_strip_mm_to_px": camera.homography(depth).tolist(),
+        },
+        "scene": scene.to_dict(),
+        "clamp": {"edge_lab_mm": [0.0, 0.0], "edge_paper_mm": list(scene.origin_paper_mm),
+                  "edge_apparent_paper_mm": _r(camera.apparent_on_paper(origin_uv, depth)),
+                  "edge_px": _r(camera.project(origin_uv, h_mm=depth)),
+                  "block_lab_mm": _r(clamp_polygon_lab(spec, scene))},
+        "grid": {"pitch_mm": spec.setup.grid_pitch_mm, "major_every": opts.major_every,
+                 "minor_width_mm": opts.minor_width_mm, "major_width_mm": opts.major_width_mm,
+                 "lines_at": "u, v = integer multiples of pitch_mm in the paper frame"},
+        "strip": dict(zip(("look", "bgr", "alpha"), strip_look(opts, spec.material.name))),
+        "frames": {"count": int(len(t_s)), "fps": float(fps), "t_s": _r(t_s, 7),
+                   "shutter_s": opts.shutter_s},
+        "effects": effects_to_truth(eff),
+        "render": opts.to_dict(),
+        "centerlines_mm": _r(centerlines), "centerlines_px": _r(c_px),
+        "tip_mm": _r(tip), "tip_px": _r(tip_px),
+        "tip_apparent_paper_mm": _r(camera.apparent_on_paper(scene.to_paper(tip), depth)),
+        "centerline_apparent_paper_mm": _r(camera.apparent_on_paper(c_paper[0], depth)),
+    }
+    data.update(extra)
+    tp = truth_path(out)
+    return Truth(media_path=out, truth_path=tp, kind=kind, t_s=np.asarray(t_s, float),
+                 centerlines_mm=centerlines, centerlines_px=c_px, tip_mm=tip, tip_px=tip_px,
+                 data=data)
+
+
+def _write_truth(truth: Truth, force: bool) -> None:
+    atomic_write_text(truth.truth_path, json.dumps(truth.data, indent=1), force=force)
+
+
+def _check_centerlines(c, what="centerline_mm"):
+    c = np.asarray(c, float)
+    if c.ndim != 3 or c.shape[2] != 2 or c.shape[1] < 2:
+        raise InputError(f"{what} must be (n, 2) or (nt, n, 2) with n >= 2, got shape {c.shape}")
+    if not np.all(np.isfinite(c)):
+        raise InputError(f"{what} contains NaN or inf")
+    if np.max(np.abs(c[:, 0])) > 1e-3:
+        raise InputError(f"{what} must start at the clamp edge (0, 0) in the lab frame")
+    return c
+
+
+def _subframes(opts: RenderOptions, speed_px_s: float, fps: float) -> int:
+    if opts.shutter_s <= 0:
+        return 1
+    if opts.blur_subframes:
+        return int(opts.blur_subframes)
+    return int(np.clip(np.ceil(speed_px_s * opts.shutter_s / 0.5), 1, 32))
+
+
+def render_sag(spec, centerline_mm, out_path, camera: SynthCamera | None = None,
+               effects=None, seed: int = 0, *, options: RenderOptions | None = None,
+               scene: Scene | None = None, fps: float = 30.0, duration_s: float = 1.0,
+               force: bool = False) -> Truth:
+    """Render a sag photo (``.png``/``.jpg``) or a short sag video of a given shape.
+
+    Parameters
+    ----------
+    spec : Specimen
+        Geometry (thickness, clamp length), material (look) and setup.
+    centerline_mm : (n, 2) or (nt, n, 2) ndarray, mm
+        Mid-line in the lab frame starting at the clamp edge (0, 0). A stack
+        (nt equal to the number of video frames) gives a changing shape.
+    out_path : path
+        ``.png``/``.jpg`` -> one image; ``.mp4``/``.mkv``/``.avi`` or a directory
+        name (no suffix; PNG frames) -> a still video of ``duration_s`` at ``fps``.
+    camera : SynthCamera, optional
+        Default: :func:`default_camera` framing the specimen.
+    effects : list of "NAME=VALUE" or dict, optional
+        Image effects (``parallax``, ``gravity_tilt``), ``creep`` (video: the
+        sag grows as ``1 + creep*t``, arc length kept) and recorded-only shape
+        effects. Motion-only effects are an error here.
+    seed : int
+        Seeds paper texture and sensor noise (same seed -> same pixels).
+    options : RenderOptions, optional
+    scene : Scene, optional
+        Placement on the paper; default from ``spec.setup``.
+    force : bool
+        Overwrite existing outputs.
+
+    Returns
+    -------
+    Truth (also written to ``<out_path>.truth.json``)
+    """
+    out = Path(out_path)
+    check_writable(out, force)
+    check_writable(truth_path(out), force)
+    if spec.setup.test != "sag":
+        raise InputError(f"render_sag needs a sag specimen, got setup.test = {spec.setup.test!r}")
+    opts = options or RenderOptions()
+    camera, scene, eff = prepare_scene(spec, camera, effects, scene)
+    bad = [k for k in effects_of_kind(eff, "motion") if k != "creep"]
+    if bad:
+        raise InputError(f"effect {bad[0]} lives in a decay motion, not in a sag test")
+    c = np.asarray(centerline_mm, float)
+    c = _check_centerlines(c[None] if c.ndim == 2 else c)
+    is_image = out.suffix.lower() in _IMAGE_SUFFIXES
+    nf = 1 if is_image else max(1, int(round(duration_s * fps)))
+    t_s = np.arange(nf) / fps
+    if len(c) == 1:
+        c = np.repeat(c, nf, axis=0)
+        if "creep" in eff:
+            c = np.stack([apply_creep(c[0], 1.0 + eff["creep"] * t) for t in t_s])
+    elif "creep" in eff:
+        raise InputError("give either a creep rate or a centerline per frame, not both")
+    if len(c) != nf:
+        raise InputError(f"centerline_mm has {len(c)} shapes for {nf} frames")
+    composer = _Composer(spec, camera, scene, opts, seed)
+    writer = _Writer(out, fps, opts, (camera.width_px, camera.height_px), nf)
+    truth = _build_truth("sag", spec, camera, scene, opts, eff, seed, out, writer.kind, fps,
+                         t_s, c, {})
+    _run_frames(composer, writer, ([ci] for ci in c), force)
+    _write_truth(truth, force)
+    log.info("rendered sag %s (%d frames)", out, nf)
+    return truth
+
+
+def _interp_shapes(t_src, c_src, t):
+    """Linear interpolation of shapes in time, held constant outside the range."""
+    t = np.clip(t, t_src[0], t_src[-1])
+    i = np.clip(np.searchsorted(t_src, t, side="right") - 1, 0, len(t_src) - 2)
+    w = ((t - t_src[i]) / (t_src[i + 1] - t_src[i]))[:, None, None]
+    return (1 - w) * c_src[i] + w * c_src[i + 1]
+
+
+def render_decay(spec, t_s, centerlines_mm, out_path, fps: float = 60.0,
+                 camera: SynthCamera | None = None, effects=None, seed: int = 0, *,
+                 options: RenderOptions | None = None, scene: Scene | None = None,
+                 force: bool = False, extra_truth: dict | None = None) -> Truth:
+    """Render a decay video from a centerline history.
+
+    Frame ``i`` has the video timestamp ``i/fps`` and shows the motion at
+    ``t_s[0] + i/fps`` (exposure centred there, ``options.shutter_s`` long,
+    averaged over sub-frames: motion blur; before ``t_s[0]`` the first shape is
+    held, as a strip is held before release). Frames stop where the exposure
+    would pass ``t_s[-1]``. Shapes between samples are interpolated linearly,
+    so sample ``t_s`` finer than the exposure.
+
+    Parameters
+    ----------
+    spec : Specimen (``setup.test = "decay"``)
+    t_s : (nt,) ndarray, s, increasing
+    centerlines_mm : (nt, n, 2) ndarray, lab frame mm, starting at (0, 0)
+    out_path : ``.mp4`` / ``.mkv`` / ``.avi`` or a directory name (PNG frames)
+    fps : float
+    camera, effects, seed, options, scene, force : as :func:`render_sag`
+        Motion effects are recorded in the truth (they are already in the
+        motion: see :mod:`matcal.synth.motion`).
+    extra_truth : dict, optional
+        More keys for the truth file (e.g. the modal model used).
+
+    Returns
+    -------
+    Truth (also written to ``<out_path>.truth.json``)
+    """
+    out = Path(out_path)
+    check_writable(out, force)
+    check_writable(truth_path(out), force)
+    if spec.setup.test != "decay":
+        raise InputError(f"render_decay needs a decay specimen, got setup.test = {spec.setup.test!r}")
+    if out.suffix.lower() in _IMAGE_SUFFIXES:
+        raise InputError(f"{out}: a decay needs a video (.mp4/.mkv/.avi) or a frame directory")
+    if not fps > 0:
+        raise InputError(f"fps must be > 0, got {fps}")
+    opts = options or RenderOptions()
+    camera, scene, eff = prepare_scene(spec, camera, effects, scene)
+    t = np.asarray(t_s, float)
+    c = _check_centerlines(centerlines_mm, "centerlines_mm")
+    if t.ndim != 1 or len(t) != len(c) or len(t) < 2 or np.any(np.diff(t) <= 0):
+        raise InputError("t_s must be increasing with one time per centerline (nt >= 2)")
+    half = 0.5 * opts.shutter_s
+    nf = int(np.floor((t[-1] - t[0] - half) * fps + 1e-9)) + 1
+    if nf < 1:
+        raise InputError("the motion is shorter than one frame")
+    tv = np.arange(nf) / fps
+    frames_c = _interp_shapes(t, c, t[0] + tv)
+    tip_px = camera.project(scene.to_paper(c[:, -1]), h_mm=scene.strip_depth_mm)
+    speed = np.max(np.hypot(*np.diff(tip_px, axis=0).T) / np.diff(t)) if len(t) > 1 else 0.0
+    nsub = _subframes(opts, speed, fps)
+    offs = (np.arange(nsub) + 0.5) / nsub - 0.5 if nsub > 1 else np.zeros(1)
+
+    def subs():
+        for i in range(nf):
+            yield list(_interp_shapes(t, c, t[0] + tv[i] + offs * opts.shutter_s))
+
+    composer = _Composer(spec, camera, scene, opts, seed)
+    writer = _Writer(out, fps, opts, (camera.width_px, camera.height_px), nf)
+    extra = {"motion_t0_s": float(t[0]), "blur_subframes": nsub, **(extra_truth or {})}
+    truth = _build_truth("decay", spec, camera, scene, opts, eff, seed, out, writer.kind, fps,
+                         tv, frames_c, extra)
+    _run_frames(composer, writer, subs(), force)
+    _write_truth(truth, force)
+    log.info("rendered decay %s (%d frames, %d sub-frames each)", out, nf, nsub)
+    return truth

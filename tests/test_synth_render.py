@@ -1,0 +1,217 @@
+"""matcal.synth.render / camera: pixels agree with the projection they claim.
+
+Checks are independent of the renderer's own geometry code: OpenCV's
+``projectPoints`` for the camera, intensity centroids of rendered lines,
+strip coverage solved per pixel from the rendered colours.
+"""
+from __future__ import annotations
+
+import json
+
+import cv2
+import numpy as np
+import pytest
+
+from matcal.errors import InputError
+from matcal.synth import RenderOptions, SynthCamera, load_truth, render_decay, render_sag
+from matcal.synth.render import default_camera, render_paper
+from tests.conftest import make_specimen
+
+CAMERAS = {
+    "straight": dict(),
+    "tilted": dict(tilt_x_deg=8.0, tilt_y_deg=-6.0, roll_deg=1.5),
+    "distorted": dict(tilt_x_deg=-5.0, tilt_y_deg=4.0, k1=-0.25, k2=0.08),
+}
+
+
+def _straight(L: float, n: int = 60) -> np.ndarray:
+    x = np.linspace(0.0, L, n)
+    return np.column_stack([x, np.zeros(n)])
+
+
+def _drooping(L: float, droop_rad: float = 1.2, n: int = 81) -> np.ndarray:
+    s = np.linspace(0.0, L, n)
+    th = -droop_rad * (1.0 - (1.0 - s / L) ** 2)
+    mid = 0.5 * (th[1:] + th[:-1])
+    steps = np.column_stack([np.cos(mid), np.sin(mid)]) * np.diff(s)[:, None]
+    return np.vstack([[0.0, 0.0], np.cumsum(steps, axis=0)])
+
+
+@pytest.mark.parametrize("name", list(CAMERAS))
+def test_projection_matches_opencv(name):
+    cam = SynthCamera(focal_px=2200.0, look_at_mm=(40.0, 30.0), **CAMERAS[name])
+    uv = np.random.default_rng(1).uniform(0.0, 80.0, (200, 2))
+    for h in (0.0, 4.0):
+        px = cam.project(uv, h_mm=h)
+        cv = cam.opencv()
+        X = np.column_stack([uv[:, 0], -uv[:, 1], np.full(len(uv), -h)])
+        ref, _ = cv2.projectPoints(X, cv["rvec"], cv["tvec"], cv["K"], cv["dist"])
+        assert np.abs(ref.reshape(-1, 2) - px).max() < 1e-8
+        assert np.abs(cam.unproject(px, h_mm=h) - uv).max() < 1e-8
+
+
+@pytest.mark.parametrize("name", list(CAMERAS))
+def test_rendered_lines_sit_at_projected_paper_positions(name):
+    """Centroids of thin rendered grid lines vs cv2.projectPoints of the paper lines."""
+    cam = SynthCamera(width_px=400, height_px=300, focal_px=2400.0, distance_mm=400.0,
+                      look_at_mm=(5.3, 4.1), **CAMERAS[name])
+    opts = RenderOptions.clean(minor_bgr=(226.0, 232.0, 236.0), major_width_mm=0.12,
+                               supersample=4, optics_blur_px=0.6)
+    img = render_paper(cam, 1.0, opts)[..., 2].astype(float)      # red channel: most contrast
+    dark = 1.0 - img / opts.paper_bgr[2]
+    cv = cam.opencv()
+    errs = []
+    for V in (-10.0, 0.0, 10.0, 20.0):                       # horizontal major lines v = V
+        u = np.linspace(-40, 50, 4000)
+        X = np.column_stack([u, np.full_like(u, -V), np.zeros_like(u)])
+        p, _ = cv2.projectPoints(X, cv["rvec"], cv["tvec"], cv["K"], cv["dist"])
+        p = p.reshape(-1, 2)
+        for col in range(30, 370, 17):
+            if not (p[:, 0].min() < col < p[:, 0].max()):
+                continue
+            y_true = np.interp(col, p[:, 0], p[:, 1])
+            u_here = np.interp(col, p[:, 0], u)
+            if abs(u_here - 10.0 * np.round(u_here / 10.0)) < 0.8:   # crossing a vertical line
+                continue
+            if not 6 < y_true < 294:
+                continue
+            rows = np.arange(int(round(y_true)) - 3, int(round(y_true)) + 4)
+            w = dark[rows, col]
+            errs.append(np.sum(w * rows) / np.sum(w) - y_true)
+    errs = np.asarray(errs)
+    assert len(errs) > 20
+    assert np.abs(errs).max() < 0.05, np.abs(errs).max()
+
+
+def _coverage(img, paper, strip_bgr):
+    """Per-pixel opaque-strip coverage solved from the colours (red channel).
+
+    ``img = paper (1 - a) + strip a`` with both sides quantised like the image.
+    """
+    p, i, c = np.rint(paper[..., 2]), img[..., 2].astype(float), strip_bgr[2]
+    a = (p - i) / (p - c)
+    return np.where(np.abs(p - c) > 40, np.clip(a, 0.0, 1.0), 0.0)
+
+
+@pytest.mark.parametrize("tilt_deg, tol_px", [(0.0, 0.07), (3.0, 0.015)])
+def test_strip_band_width_equals_thickness_over_scale(tmp_path, tilt_deg, tol_px):
+    """Column sums of the solved coverage = thickness / (mm/px) / cos(tilt).
+
+    Edges aligned with the pixel rows are quantised to 1/strip_supersample of a
+    pixel (hence the looser tolerance without tilt); oblique edges average it out.
+    """
+    spec = make_specimen("sag")
+    opts = RenderOptions.clean(clamp_bgr=(226.0, 232.0, 236.0))
+    tr = render_sag(spec, _straight(spec.geometry.free_length_mm), tmp_path / "s.png",
+                    options=opts, effects={"gravity_tilt": tilt_deg})
+    img = cv2.imread(str(tmp_path / "s.png"))
+    paper = render_paper(tr.camera, 1.0, opts)
+    a = _coverage(img, paper, (170.0, 90.0, 30.0))
+    c_px = tr.centerlines_px[0]
+    cols = np.arange(int(c_px[10, 0]), int(c_px[-5, 0]))
+    rows = np.interp(cols, c_px[:, 0], c_px[:, 1]).round().astype(int)
+    width_px = np.array([a[r - 15:r + 16, k].sum() for r, k in zip(rows, cols)])
+    width_px = np.median(width_px[: len(width_px) // 10 * 10].reshape(-1, 10), axis=1)  # ink
+    expect = spec.geometry.thickness_mm / tr.data["scale"]["mm_per_px_strip"]
+    expect /= np.cos(np.deg2rad(tilt_deg))
+    assert abs(np.mean(width_px) - expect) < tol_px, (np.mean(width_px), expect)
+
+
+def test_parallax_scales_strip_lengths_by_factor(tmp_path):
+    """Strip images at parallax f are the f-scaled images about the principal point.
+
+    Measured from the pixels: the coverage-weighted centroid's distance from
+    the principal point scales by f, the covered area by f^2.
+    """
+    spec = make_specimen("sag")
+    opts = RenderOptions.clean(clamp_bgr=(226.0, 232.0, 236.0))
+    c = _drooping(spec.geometry.free_length_mm)
+    cam = default_camera(spec)          # then aim off-centre: a long lever arm
+    cam = SynthCamera.from_scale(0.25, look_at_mm=np.add(cam.look_at_mm, (-45.0, 30.0)))
+    pp = np.array([(cam.width_px - 1) / 2, (cam.height_px - 1) / 2])
+    yy, xx = np.mgrid[0:cam.height_px, 0:cam.width_px]
+    area, arm = {}, {}
+    for f in (1.0, 1.04):
+        out = tmp_path / f"p{f}.png"
+        tr = render_sag(spec, c, out, camera=cam, effects={"parallax": f}, options=opts)
+        a = _coverage(cv2.imread(str(out)), render_paper(cam, 1.0, opts), (170.0, 90.0, 30.0))
+        area[f] = a.sum()
+        arm[f] = np.hypot(*(np.array([(a * xx).sum(), (a * yy).sum()]) / a.sum() - pp))
+        assert tr.data["scale"]["parallax_factor"] == pytest.approx(f, rel=1e-12)
+    assert arm[1.04] / arm[1.0] == pytest.approx(1.04, abs=2e-4)
+    assert np.sqrt(area[1.04] / area[1.0]) == pytest.approx(1.04, abs=1.5e-3)
+
+
+@pytest.mark.parametrize("cam_kw", [dict(), dict(tilt_x_deg=6.0, k1=-0.2)])
+def test_truth_keys_and_pixel_centerline(tmp_path, cam_kw):
+    spec = make_specimen("sag")
+    cam = default_camera(spec, **cam_kw)
+    tr = render_sag(spec, _drooping(spec.geometry.free_length_mm), tmp_path / "s.jpg",
+                    camera=cam, effects=["gravity_tilt=2.0", "parallax=1.02"], seed=3)
+    d = json.loads((tmp_path / "s.jpg.truth.json").read_text())
+    for key in ("schema", "kind", "media", "specimen", "camera", "scale", "scene", "clamp",
+                "grid", "frames", "effects", "centerlines_mm", "centerlines_px", "tip_mm",
+                "tip_px", "tip_apparent_paper_mm"):
+        assert key in d
+    assert {e["name"] for e in d["effects"]} == {"gravity_tilt", "parallax"}
+    assert d["frames"]["count"] == 1
+    # independent: lab -> paper (scene affine from the truth) -> cv2 at the strip depth
+    A = np.asarray(d["scene"]["lab_to_paper"])
+    c = np.asarray(d["centerlines_mm"][0])
+    uv = c @ A[:, :2].T + A[:, 2]
+    h = d["scale"]["strip_depth_mm"]
+    cv = d["camera"]
+    X = np.column_stack([uv[:, 0], -uv[:, 1], np.full(len(uv), -h)])
+    ref, _ = cv2.projectPoints(X, np.array(cv["rvec"]), np.array(cv["tvec_mm"]),
+                               np.array(cv["K"]), np.array(cv["dist_coeffs"]))
+    assert np.abs(ref.reshape(-1, 2) - np.asarray(d["centerlines_px"][0])).max() < 1e-3
+    # the tilt turns the strip relative to the paper by -2 deg
+    assert np.rad2deg(np.arctan2(A[1, 0], A[0, 0])) == pytest.approx(-2.0)
+    back = load_truth(tmp_path / "s.jpg")
+    assert np.allclose(back.tip_px, tr.tip_px, atol=1e-4)
+
+
+def test_translucent_strip_is_faint_and_shows_lines(tmp_path):
+    spec = make_specimen("sag", material={"name": "Ecoflex 30", "density_kg_m3": 1070.0})
+    opts = RenderOptions.clean()
+    c = _straight(40.0)
+    tr = render_sag(spec, c, tmp_path / "e.png", options=opts)
+    assert tr.data["strip"]["look"] == "translucent"
+    img = cv2.imread(str(tmp_path / "e.png")).astype(float)
+    paper = render_paper(tr.camera, 1.0, opts)
+    x, y = np.round(tr.centerlines_px[0, 30]).astype(int)
+    inside = img[y - 2:y + 3, x - 40:x + 40, 2]
+    below = paper[y - 2:y + 3, x - 40:x + 40, 2]
+    # lines show through, with reduced contrast; the strip is brighter than ink but low contrast
+    assert 0.1 < np.ptp(inside) / np.ptp(below) < 0.8
+    assert abs(np.median(inside) - np.median(below)) < 30
+
+
+def test_seed_reproducible_and_noise_changes(tmp_path):
+    spec = make_specimen("sag")
+    cam = default_camera(spec, width_px=480, height_px=270)
+    c = _drooping(spec.geometry.free_length_mm)
+    for name, seed in (("a", 5), ("b", 5), ("c", 6)):
+        render_sag(spec, c, tmp_path / f"{name}.png", camera=cam, seed=seed)
+    a, b, cc = (cv2.imread(str(tmp_path / f"{n}.png")) for n in "abc")
+    assert np.array_equal(a, b)
+    assert not np.array_equal(a, cc)
+
+
+def test_refuses_overwrite_and_bad_input(tmp_path):
+    spec = make_specimen("sag")
+    cam = default_camera(spec, width_px=320, height_px=180)
+    c = _straight(spec.geometry.free_length_mm)
+    render_sag(spec, c, tmp_path / "s.png", camera=cam)
+    with pytest.raises(InputError, match="already exists"):
+        render_sag(spec, c, tmp_path / "s.png", camera=cam)
+    render_sag(spec, c, tmp_path / "s.png", camera=cam, force=True)
+    with pytest.raises(InputError, match="unknown effect"):
+        render_sag(spec, c, tmp_path / "t.png", camera=cam, effects=["wobble=1"])
+    with pytest.raises(InputError, match="clamp edge"):
+        render_sag(spec, c + 1.0, tmp_path / "t.png", camera=cam)
+    with pytest.raises(InputError, match="decay"):
+        render_sag(make_specimen("decay"), c, tmp_path / "t.png", camera=cam)
+    with pytest.raises(InputError, match="media type"):
+        render_sag(spec, c, tmp_path / "t.xyz", camera=cam)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.png", "s.png.truth.json"]
