@@ -301,9 +301,22 @@ def downsample_series(series: Mapping, max_points: int = _MAX_POINTS) -> dict:
 
 
 def record_to_json(rec: Mapping) -> str:
-    """The record as indented JSON text (no NaN/Infinity allowed)."""
+    """The record as indented JSON text (no NaN/Infinity allowed).
+
+    Every block is indented for reading, except the arrays of ``series``,
+    which are written one array per line.
+    """
     try:
-        return json.dumps(rec, indent=1, allow_nan=False) + "\n"
+        head = {k: v for k, v in rec.items() if k != "series"}
+        text = json.dumps(head, indent=1, allow_nan=False)
+        series = rec.get("series")
+        if series is None:
+            return text + "\n"
+        body = ",\n".join(f"  {json.dumps(str(k))}: "
+                          f"{json.dumps(v, separators=(',', ':'), allow_nan=False)}"
+                          for k, v in series.items())
+        sep = ",\n" if head else "\n"
+        return text[:-2] + sep + ' "series": {\n' + body + "\n }\n}\n"
     except (TypeError, ValueError) as exc:
         raise InputError(f"calibration record: not JSON-serialisable ({exc})") from None
 

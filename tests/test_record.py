@@ -336,3 +336,13 @@ def test_bad_budget_share():
     rec["parameters"]["E"]["budget"]["thickness"]["share"] = "most"
     with pytest.raises(InputError, match="parameters.E.budget.thickness.share must be a number"):
         validate_record(rec)
+
+
+@pytest.mark.parametrize("with_series", [True, False])
+def test_json_text_round_trips(with_series):
+    rec = decay_record()
+    if not with_series:
+        del rec["series"]
+    text = record_to_json(rec)
+    assert json.loads(text) == rec
+    assert ('"series": {' in text) == with_series
