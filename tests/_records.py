@@ -12,6 +12,7 @@ from conftest import make_specimen
 from matcal.record import build_record, camera_block
 
 __all__ = ["sag_record", "decay_record", "measurement_only_record", "diagnosed_sag_record",
+           "diagnosed_decay_record",
            "synthetic_frame", "SAG_E", "DECAY_PERIOD", "DECAY_ZETA"]
 
 SAG_E = 1.0e6
@@ -140,3 +141,19 @@ def measurement_only_record(inputs=(), seed=0):
                      "backbone": backbone},
         inputs=inputs, command="matcal fit-damping lms_decay.csv --band 143.9:163.9",
         series=series)
+
+
+def diagnosed_decay_record(inputs=(), seed=0):
+    """Decay with amplitude-dependent damping: the naive fit is a constant-zeta sinusoid."""
+    series, backbone = _decay_series(seed)
+    t = np.asarray(series["t_s"])
+    w = series["envelope"]["omega_rad_s"]
+    naive = 11.5 * np.exp(-0.017 * w * t) * np.cos(w * np.sqrt(1 - 0.017 ** 2) * t)
+    series["before_trace_fit"] = naive
+    diag = {"effects": [{"name": "air_drag", "value": 0.021, "unit": "1/mm", "stderr": 0.002,
+                         "delta_bic": -45.2}],
+            "before": {"residual_rms_mm": float(np.sqrt(np.mean((series["trace"] - naive) ** 2))),
+                       "parameters": {"alpha": 0.25}},
+            "after": {"residual_rms_mm": 0.05, "parameters": {"alpha": 0.2}},
+            "unexplained_structure": False}
+    return decay_record(inputs=inputs, seed=seed, diagnosis=diag, series=series)

@@ -7,7 +7,7 @@ import re
 import numpy as np
 import pytest
 
-from _records import (DECAY_PERIOD, decay_record, diagnosed_sag_record,
+from _records import (DECAY_PERIOD, decay_record, diagnosed_decay_record, diagnosed_sag_record,
                       measurement_only_record, sag_record, synthetic_frame)
 from matcal.errors import InputError
 from matcal.record import camera_block
@@ -39,6 +39,7 @@ def _check_page(path) -> str:
     (sag_record, False, {"centerline", "residual", "budget"}),
     (diagnosed_sag_record, True, {"overlay", "centerline", "residual", "budget", "diagnosis"}),
     (decay_record, False, {"decay", "log_decrement", "backbone"}),
+    (diagnosed_decay_record, False, {"decay", "log_decrement", "backbone", "diagnosis"}),
     (measurement_only_record, False, {"decay", "log_decrement", "backbone"}),
 ])
 def test_report_renders(tmp_path, maker, frame, figures):
@@ -99,6 +100,25 @@ def test_diagnosis_sentence(effects, unexplained, expected):
     text = diagnosis_sentence(d)
     assert expected in text
     assert ("Unexplained" in text) == unexplained
+
+
+def test_decay_diagnosis_words(tmp_path):
+    html = write_report(diagnosed_decay_record(), tmp_path).read_text()
+    assert "Found air_drag: quadratic air drag, coefficient 0.0210 ± 0.0020 1/mm" in html
+    assert "0.2500 1/s" in html and "0.2000 1/s" in html   # alpha before / after
+
+
+def test_overlay_from_px_series(tmp_path):
+    """Curves given in px directly are used without a camera block."""
+    rec = sag_record(extras={})
+    rec["series"]["measured_centerline_px"] = [[200 + 10 * x, 150 - 10 * y]
+                                               for x, y in rec["series"]["measured_centerline_mm"]]
+    rec["series"]["model_centerline_px"] = rec["series"]["measured_centerline_px"]
+    write_report(rec, tmp_path, frame_image=synthetic_frame())
+    assert (tmp_path / "overlay.png").exists()
+    rec2 = sag_record(extras={})
+    write_report(rec2, tmp_path / "b", frame_image=synthetic_frame())
+    assert not (tmp_path / "b" / "overlay.png").exists()   # no px curves, no camera: no overlay
 
 
 def test_text_is_escaped(tmp_path, specimen_factory):
