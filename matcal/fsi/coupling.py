@@ -138,9 +138,10 @@ class MonolithicFSI:
     pin_pressure: bool = False
     chi: float = 1.0
     guard: float = 0.05
-    rtol: float = 1e-8
+    rtol: float = 1e-7
     maxiter: int = 25
     vscale: float = 1e-4
+    anderson: int = 5
     t: float = 0.0
     _lu: object = field(default=None, repr=False)
 
@@ -176,7 +177,7 @@ class MonolithicFSI:
         self.p = np.zeros(self.np_)
         self.jmin = 1.0
         self._rf = np.zeros(self.nv)
-        self._contraction = 0.0
+        self._stale = True
         self._prescribe(self.t, self.v, self.u)
 
     # ------------------------------------------------------------------ setup
@@ -222,7 +223,7 @@ class MonolithicFSI:
     def _solid_terms(self, v, vth, uth, jac: bool):
         s = self.solid
         fl = self._point_fields(self._law, self.bvs.interpolate(uth), None, self._Xs, False, False)
-        kw = {k: fl[k] for k in ("F", "S", "Cinv", "G", "p", "g")}
+        kw = {k: a for k, a in fl.items() if isinstance(a, np.ndarray) and a.ndim >= 2}
         r = self.Ms @ ((v - self.vo) / self.dt) + s.E * self._sforms.residual_u.assemble(self.bvs, **kw)
         r -= self._fgrav
         Kmat = None
@@ -269,39 +270,61 @@ class MonolithicFSI:
 
     # ------------------------------------------------------------------ step
     def step(self) -> StepInfo:
-        """Advance one time step by Newton's method (Jacobian reused)."""
+        """Advance one time step: quasi-Newton with Anderson acceleration.
+
+        The Newton matrix (exact in v, p at frozen mesh geometry) is factorised
+        once and reused across iterations and steps; the missing mesh-geometry
+        derivative makes the plain iteration converge linearly, and Anderson
+        mixing of the last ``anderson`` increments restores fast convergence.
+        It is refactorised when the contraction per iteration exceeds 0.5.
+        """
         t0 = time.perf_counter()
         t_new = self.t + self.dt
-        v = self.v.copy()
-        p = self.p.copy()
-        self._prescribe(t_new, v, np.zeros_like(v))
-        nfact, res0, res = 0, None, np.inf
+        x = np.concatenate([self.v, self.p])
+        self._prescribe(t_new, x[: self.nv], np.zeros(self.nv))
+        nfact, dv, res = 0, np.inf, np.inf
+        hist_x, hist_g = [], []
+        fr = self.free
         for it in range(1, self.maxiter + 1):
-            need = self._lu is None or self._contraction > 0.25 or it in (4, 8)
-            R, K, um, jmin = self.residual(v, p, t_new, jac=need)
-            res = float(np.linalg.norm(R[self.free]))
-            res0 = res if res0 is None else res0
+            need = self._lu is None or self._stale
+            R, K, um, jmin = self.residual(x[: self.nv], x[self.nv:], t_new, jac=need)
+            res = float(np.linalg.norm(R[fr]))
             if need:
-                self._lu = splu(K[self.free][:, self.free].tocsc())
-                nfact += 1
-            dx = np.zeros(self.nv + self.np_)
-            dx[self.free] = self._lu.solve(-R[self.free])
-            v += dx[: self.nv]
-            p += dx[self.nv:]
-            dv = np.abs(dx[: self.nv]).max()
-            vref = max(np.abs(v).max(), self.vscale)
-            self._contraction = dv / max(getattr(self, "_last_dv", np.inf), 1e-300) if it > 1 else 0.0
-            self._last_dv = dv
+                self._lu = splu(K[fr][:, fr].tocsc())
+                self._stale, nfact = False, nfact + 1
+                hist_x, hist_g = [], []
+            g = self._lu.solve(-R[fr])
+            xf = x[fr]
+            hist_x.append(xf.copy())
+            hist_g.append(g.copy())
+            if len(hist_g) > 1:
+                dG = np.array([hist_g[k + 1] - hist_g[k] for k in range(len(hist_g) - 1)]).T
+                dX = np.array([hist_x[k + 1] - hist_x[k] for k in range(len(hist_x) - 1)]).T
+                gam = np.linalg.lstsq(dG, g, rcond=None)[0]
+                step = g - (dX + dG) @ gam
+            else:
+                step = g
+            if len(hist_g) > self.anderson:
+                hist_x.pop(0)
+                hist_g.pop(0)
+            x[fr] = xf + step
+            vfree = fr < self.nv
+            dv_new = float(np.abs(step[vfree]).max())
+            if np.isfinite(dv) and dv_new > 0.5 * dv and it > 2:
+                self._stale = True
+            dv = dv_new
+            vref = max(np.abs(x[: self.nv]).max(), self.vscale)
             log.debug("t=%.5f it=%d |R|=%.3e |dv|=%.3e", t_new, it, res, dv)
             if dv <= self.rtol * vref:
                 break
         else:
+            self._stale = True
             raise ConvergenceError(f"FSI Newton did not converge at t = {t_new:.4f} s "
                                    f"({self.maxiter} iterations, |dv| = {dv:.2e} m/s); reduce the time step")
+        v, p = x[: self.nv].copy(), x[self.nv:].copy()
         _, um, _, jmin = self._kinematics(v, t_new)
         self.vo, self.v, self.p, self.u = v.copy(), v, p, um
         self.t, self.jmin = t_new, jmin
-        self._last_dv = np.inf
         return StepInfo(t_new, it, nfact, jmin, res, time.perf_counter() - t0)
 
     # ------------------------------------------------------------ outputs

@@ -74,6 +74,13 @@ def _curves_where(gmsh, test) -> list[int]:
     return tags
 
 
+def _inside_box(gmsh, surface: int, box) -> bool:
+    """True when the bounding box of ``surface`` lies inside ``box`` = (x0, x1, y0, y1)."""
+    x0, y0, _, x1, y1, _ = gmsh.model.getBoundingBox(2, surface)
+    tol = 1e-4  # OCC bounding boxes are padded by the geometric tolerance
+    return x0 >= box[0] - tol and x1 <= box[1] + tol and y0 >= box[2] - tol and y1 <= box[3] + tol
+
+
 def _size_field(gmsh, near_curves, h_near, h_far, d0, d1, box=None):
     """Distance/threshold size field around ``near_curves`` (plus an optional box)."""
     f = gmsh.model.mesh.field
@@ -214,8 +221,7 @@ def turek_hron(h_solid: float = 0.005, h_fluid: float = 0.04, h_near: float | No
         occ.fragment([fluid], [fl])
         occ.synchronize()
         surfs = [t for _, t in gmsh.model.getEntities(2)]
-        com = {s: occ.getCenterOfMass(2, s) for s in surfs}
-        solid = [s for s in surfs if 0.24 < com[s][0] < 0.6 and abs(com[s][1] - 0.2) < 0.011]
+        solid = [s for s in surfs if _inside_box(gmsh, s, (0.19, 0.6 + 1e-9, 0.19 - 1e-9, 0.21 + 1e-9))]
         fluid_s = [s for s in surfs if s not in solid]
         on_cyl = lambda x, y: np.hypot(x - 0.2, y - 0.2) < 0.0501  # noqa: E731  (arc centres of mass)
         clamp = _curves_where(gmsh, lambda x, y: on_cyl(x, y) and x > 0.245 and abs(y - 0.2) < 0.011)
@@ -298,8 +304,7 @@ def fin_tank(geom: FinGeometry = FinGeometry(), h_fin: float = 0.001, h_far: flo
         occ.fragment([fluid], [(2, fin)])
         occ.synchronize()
         surfs = [t for _, t in gmsh.model.getEntities(2)]
-        com = {s: occ.getCenterOfMass(2, s) for s in surfs}
-        solid = [s for s in surfs if 0 < com[s][0] < L and abs(com[s][1]) < t2 + 1e-9]
+        solid = [s for s in surfs if _inside_box(gmsh, s, (-1e-9, L + 1e-9, -t2 - 1e-9, t2 + 1e-9))]
         fluid_s = [s for s in surfs if s not in solid]
         eps = 1e-9
         clamp = _curves_where(gmsh, lambda x, y: abs(x) < eps and abs(y) < t2 + eps)

@@ -1,0 +1,69 @@
+"""Monolithic ALE FSI: rigid translation, mass conservation, energy balance, FSI1 (coarse)."""
+import numpy as np
+import pytest
+from skfem import FacetBasis, Functional
+from skfem.helpers import dot
+
+from matcal.fsi.cases import turek_hron as th
+from matcal.fsi.coupling import MonolithicFSI, SolidProperties
+from matcal.fsi.fluid import FluidProperties
+from matcal.fsi.meshing import FinGeometry, fin_tank
+
+GEOM = FinGeometry(free_length=0.05, tank=(-0.04, 0.09, -0.05, 0.05))
+
+
+@pytest.fixture(scope="module")
+def small_tank():
+    return fin_tank(GEOM, h_fin=0.002, h_far=0.012)
+
+
+@pytest.mark.parametrize("velocity", [(0.05, 0.0), (0.02, -0.03)])
+def test_rigid_translation_leaves_fluid_at_rest_relative_to_body(small_tank, velocity):
+    V = np.array(velocity)
+
+    def move(t, X):
+        return np.outer(V, np.ones(X.shape[1])) * t, np.outer(V, np.ones(X.shape[1]))
+
+    motion = {n: move for n in ("walls", "open", "connector", "clamp")}
+    fsi = MonolithicFSI(small_tank, FluidProperties(1000.0, 1e-6), SolidProperties(1e6, 0.45, 1100.0),
+                        motion, dt=0.01, theta=0.5, pin_pressure=True)
+    fsi.v[0::2], fsi.v[1::2] = V
+    fsi.vo[:] = fsi.v
+    for _ in range(3):
+        fsi.step()
+    rel = np.vstack([fsi.v[0::2] - V[0], fsi.v[1::2] - V[1]])
+    assert np.abs(rel).max() < 1e-9 * np.abs(V).max()
+    assert np.abs(fsi.p).max() < 1e-6  # Pa: no pressure needed to move water with the body
+    np.testing.assert_allclose(fsi.displacement_at(small_tank.points["A"]), V * fsi.t, rtol=1e-10, atol=1e-15)
+
+
+@pytest.fixture(scope="module")
+def fsi1_coarse():
+    rows = []
+    fsi, tm = th.setup("FSI1", h_solid=0.02, h_fluid=0.06, dt=0.5, theta=1.0)
+    for _ in range(6):
+        fsi.step()
+        rows.append((fsi.t, *fsi.displacement_at(tm.points["A"]), *fsi.force(["cylinder", "interface"])))
+    return fsi, tm, np.array(rows)
+
+
+def test_fsi_mass_conservation_flux_balance(fsi1_coarse):
+    """Outflow = inflow: the discrete continuity equation holds over the moving mesh."""
+    fsi, tm, _ = fsi1_coarse
+    flux = {}
+    for name in ("inlet", "outlet"):
+        fb = FacetBasis(tm.mesh, fsi.bv.elem, facets=tm.mesh.boundaries[name])
+        flux[name] = Functional(lambda w: dot(w["vel"], w.n)).assemble(fb, vel=fb.interpolate(fsi.v))
+    q = 2.0 / 3.0 * 0.3 * 0.41  # full inflow after the ramp (t = 3 s > 2 s)
+    assert -flux["inlet"] == pytest.approx(q, rel=1e-6)
+    assert flux["outlet"] == pytest.approx(q, rel=1e-3)
+
+
+def test_fsi1_coarse_approaches_reference(fsi1_coarse):
+    """Coarse mesh, t = 3 s (not yet steady): drag within 3 %, flag deflected upwards."""
+    _, _, rows = fsi1_coarse
+    t, ux, uy, drag, lift = rows[-1]
+    assert drag == pytest.approx(th.REFERENCE["FSI1"]["drag"], rel=0.03)
+    assert ux == pytest.approx(th.REFERENCE["FSI1"]["ux"], rel=0.15)
+    assert 0 < uy < th.REFERENCE["FSI1"]["uy"]
+    assert lift > 0
