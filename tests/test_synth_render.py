@@ -89,7 +89,7 @@ def _coverage(img, paper, strip_bgr):
     ``img = paper (1 - a) + strip a`` with both sides quantised like the image.
     """
     p, i, c = np.rint(paper[..., 2]), img[..., 2].astype(float), strip_bgr[2]
-    a = (p - i) / (p - c)
+    a = (p - i) / np.where(p == c, 1.0, p - c)
     return np.where(np.abs(p - c) > 40, np.clip(a, 0.0, 1.0), 0.0)
 
 
@@ -215,3 +215,85 @@ def test_refuses_overwrite_and_bad_input(tmp_path):
     with pytest.raises(InputError, match="media type"):
         render_sag(spec, c, tmp_path / "t.xyz", camera=cam)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["s.png", "s.png.truth.json"]
+
+
+def _swing(L=95.0, n=41, T=0.2, dt=1e-3, speed_mm_s=0.0, amp=0.0, omega=0.0, t_mid=0.0):
+    """Hanging straight strip rotating rigidly about the clamp edge, (nt,), (nt, n, 2)."""
+    t = np.arange(0.0, T + 1e-12, dt)
+    ang = (speed_mm_s * (t - t_mid) + amp * np.sin(omega * t)) / L
+    s = np.linspace(0.0, L, n)
+    c = np.stack([np.column_stack([s * np.sin(a), -s * np.cos(a)]) for a in ang])
+    return t, c
+
+
+@pytest.mark.parametrize("suffix", [".mp4", ".avi", ""])
+def test_decay_video_frame_count_and_timestamps(tmp_path, suffix):
+    spec = make_specimen("decay")
+    cam = default_camera(spec, width_px=320, height_px=240)
+    t, c = _swing(spec.geometry.free_length_mm, T=0.2, amp=8.0, omega=30.0)
+    opts = RenderOptions(shutter_s=1 / 200)
+    out = tmp_path / f"d{suffix}"
+    tr = render_decay(spec, t, c, out, fps=30, camera=cam, options=opts, seed=2)
+    n_expect = int(np.floor((0.2 - 0.5 / 200) * 30)) + 1
+    assert tr.data["frames"]["count"] == n_expect == len(tr.t_s)
+    assert np.allclose(tr.t_s, np.arange(n_expect) / 30)
+    if suffix:
+        cap = cv2.VideoCapture(str(out))
+        n = 0
+        while cap.read()[0]:
+            n += 1
+        assert n == n_expect
+        assert cap.get(cv2.CAP_PROP_FPS) == pytest.approx(30)
+    else:
+        assert len(list(out.glob("frame_*.png"))) == n_expect
+    # the truth centerline at frame i is the motion at t = i/fps
+    ang = 8.0 * np.sin(30.0 * tr.t_s) / spec.geometry.free_length_mm
+    L = spec.geometry.free_length_mm
+    assert np.allclose(tr.tip_mm[:, 0], L * np.sin(ang), atol=2e-3)
+    assert not list(tmp_path.glob(".*"))                     # no staging leftovers
+
+
+def test_motion_blur_spreads_over_shutter_travel(tmp_path):
+    """Constant-speed strip: blurred coverage centroid = position at exposure centre,
+    and its spread matches the travel during the shutter (uniform smear)."""
+    spec = make_specimen("decay")
+    cam = default_camera(spec, width_px=480, height_px=360)
+    L = spec.geometry.free_length_mm
+    v = 1500.0                                              # tip mm/s
+    t, c = _swing(L, T=0.1, dt=2e-4, speed_mm_s=v, t_mid=0.04)   # vertical at frame 2
+    shutter = 1 / 100
+    opts = RenderOptions.clean(shutter_s=shutter, clamp_bgr=(226.0, 232.0, 236.0),
+                               blur_subframes=64)
+    tr = render_decay(spec, t, c, tmp_path / "b", fps=50, camera=cam, options=opts)
+    img = cv2.imread(str(tmp_path / "b" / "frame_00002.png"))
+    a = _coverage(img, render_paper(cam, 1.0, opts), (170.0, 90.0, 30.0))
+    # a row near the tip: the band is smeared along x by v_row * shutter
+    y_tip = tr.tip_px[2, 1]
+    row = int(round(y_tip - 30))
+    frac = (row - tr.centerlines_px[2, 0, 1]) / (y_tip - tr.centerlines_px[2, 0, 1])
+    x = np.arange(a.shape[1])
+    prof = a[row]
+    x_true = np.interp(row, tr.centerlines_px[2, :, 1], tr.centerlines_px[2, :, 0])
+    centroid = np.sum(prof * x) / np.sum(prof)
+    assert centroid == pytest.approx(x_true, abs=0.05)
+    mmpp = tr.data["scale"]["mm_per_px_strip"]
+    travel_px = v * frac * shutter / mmpp
+    width_px = spec.geometry.thickness_mm / mmpp
+    var_expect = (travel_px ** 2 + width_px ** 2) / 12          # box (*) box
+    var = np.sum(prof * (x - centroid) ** 2) / np.sum(prof)
+    assert var == pytest.approx(var_expect, rel=0.03)
+
+
+def test_sag_creep_video_drifts_and_keeps_length(tmp_path):
+    spec = make_specimen("sag")
+    cam = default_camera(spec, width_px=320, height_px=180)
+    c = _drooping(spec.geometry.free_length_mm, droop_rad=0.8)
+    tr = render_sag(spec, c, tmp_path / "c.mkv", camera=cam, effects=["creep=0.05"],
+                    fps=10, duration_s=1.0)
+    assert tr.data["frames"]["count"] == 10
+    tip_y = tr.tip_mm[:, 1]
+    assert np.all(np.diff(tip_y) < 0)                         # sag grows
+    arc = np.hypot(*np.diff(tr.centerlines_mm, axis=1).transpose(2, 0, 1)).sum(axis=1)
+    assert np.allclose(arc, arc[0], rtol=1e-12)
+    with pytest.raises(InputError, match="decay motion"):
+        render_sag(spec, c, tmp_path / "x.png", camera=cam, effects=["air_drag=0.01"])
