@@ -1,0 +1,510 @@
+"""Implicit transient dynamics: generalized-alpha with Newton, damping models, free decay.
+
+The integrator works on a small abstract *mechanical system* (see
+:class:`MechanicalSystem`): a mass matrix that is zero on algebraic
+(pressure) dofs, a static residual ``r(x) = f_int(x) - f_ext`` and its
+tangent split into a material and a geometric part. The equation of motion
+on the dynamic (displacement) dofs d, with the pressure dofs a algebraic::
+
+    M a + C v + sum_i q_i + r_d(x) = f_d(t),      r_a(x) = 0
+
+is discretised with the Chung-Hulbert generalized-alpha method
+(``rho_inf = 1``: no numerical dissipation, the second-order midpoint rule;
+``rho_inf < 1`` damps the highest modes). Balance is taken at
+``t_{n+1-alpha_f}`` with ``a`` at ``n+1-alpha_m``; the pressure unknown of a
+step is the pressure *at* ``t_{n+1-alpha_f}`` (consistent with the
+displacement it is evaluated with, so no algebraic oscillation).
+
+Damping (:mod:`matcal.solid.damping`) acts through the pressure-condensed
+material tangent ``S = K_dd - K_da K_aa^-1 K_ad`` (so that it is exactly
+what a mode's ``material_share`` sees), frozen over each step at the
+predicted state ``x_{n+1-alpha_f}`` (constant-velocity predictor):
+
+* Rayleigh: ``C = alpha M + beta S``;
+* Kelvin-Voigt: ``C = tau S`` (equal to the stress-level viscous term
+  ``int tau dS_e/dt : delta E`` of the elastic stress with the pressure
+  following the constraint, with the tangent frozen over the step);
+* Maxwell: one internal force vector per branch, ``dq_i/dt + q_i/tau_i =
+  g_i K_mat v``, integrated exactly for a constant rate over the step
+  (Simo's recursive update) — the force-level form of
+  ``dQ_i/dt + Q_i/tau_i = g_i dS_0/dt``.
+
+Newton: the Jacobian is built once per step at the predicted state (which
+also gives the damping operators) and reused over the iterations (only the
+cheap residual is re-assembled); it is rebuilt at the current iterate only
+when the contraction is slow. The viscous pressure rate is condensed
+exactly in the Jacobian (see ``_step``), so linear problems converge in one
+iteration.
+"""
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from ..errors import ConvergenceError, InputError
+from .damping import KelvinVoigt, Maxwell, Rayleigh
+
+__all__ = ["MechanicalSystem", "GeneralizedAlpha", "TransientResult", "integrate",
+           "DecayResult", "simulate_decay"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class MechanicalSystem:
+    """A semi-discrete (possibly mixed) mechanical system.
+
+    Attributes
+    ----------
+    mass : (n, n) sparse matrix, kg (zero rows/columns on algebraic dofs)
+    dynamic : (n,) bool ndarray
+        True on displacement dofs (with inertia), False on pressure dofs.
+    residual : callable x -> (n,) ndarray, N
+        Static residual ``f_int(x) - f_ext`` (gravity included).
+    tangent : callable x -> (K_mat, K_geo), (n, n) sparse, N/m
+        Material and geometric parts of d residual / dx (K_geo zero on
+        pressure rows/columns).
+    force_scale : float, N
+        Reference force for the Newton tolerance (e.g. |gravity load|).
+    """
+
+    mass: sp.spmatrix
+    dynamic: np.ndarray
+    residual: Callable[[np.ndarray], np.ndarray]
+    tangent: Callable[[np.ndarray], tuple]
+    force_scale: float = 1.0
+
+    @property
+    def n(self) -> int:
+        return self.mass.shape[0]
+
+
+@dataclass(frozen=True)
+class GeneralizedAlpha:
+    """Chung-Hulbert parameters from the high-frequency spectral radius rho_inf in [0, 1]."""
+
+    rho_inf: float = 1.0
+
+    def __post_init__(self):
+        if not 0.0 <= self.rho_inf <= 1.0:
+            raise InputError(f"rho_inf must be in [0, 1], got {self.rho_inf}")
+
+    @property
+    def alpha_m(self) -> float:
+        return (2 * self.rho_inf - 1) / (self.rho_inf + 1)
+
+    @property
+    def alpha_f(self) -> float:
+        return self.rho_inf / (self.rho_inf + 1)
+
+    @property
+    def gamma(self) -> float:
+        return 0.5 - self.alpha_m + self.alpha_f
+
+    @property
+    def beta(self) -> float:
+        return 0.25 * (1 - self.alpha_m + self.alpha_f) ** 2
+
+
+@dataclass(frozen=True)
+class TransientResult:
+    """Output of :func:`integrate`.
+
+    t_s : (nt,) ndarray, s; observed : (nt, ...) ndarray (``observe(x)`` per step);
+    x, v : (n,) final state; newton_iterations : (nt-1,) int ndarray.
+    """
+
+    t_s: np.ndarray
+    observed: np.ndarray
+    x: np.ndarray
+    v: np.ndarray
+    newton_iterations: np.ndarray
+
+
+class _MaterialRate:
+    """Pressure-condensed material tangent ``S = K_dd - K_da K_aa^-1 K_ad`` (operator).
+
+    ``S @ v`` is the rate of the material internal force for a displacement
+    rate ``v`` with the pressure following the constraint, so
+    ``phi_d^T S phi_d = phi^T K_mat phi`` for a mode phi: damping built on S
+    is the damping the modal ``material_share`` predicts. ``S.sparse`` is its
+    displacement block K_dd, used only in the (modified-Newton) Jacobian.
+    """
+
+    def __init__(self, Kmat, d):
+        Kmat = Kmat.tocsr()
+        a = ~d
+        self.sparse = Kmat[d][:, d]
+        self._lu = None
+        if a.any():
+            self._da, self._ad = Kmat[d][:, a], Kmat[a][:, d]
+            self._lu = spla.splu(Kmat[a][:, a].tocsc())
+
+    def __matmul__(self, v):
+        out = self.sparse @ v
+        if self._lu is not None:
+            out = out - self._da @ self._lu.solve(self._ad @ v)
+        return out
+
+
+@dataclass
+class _Damping:
+    """Per-step damping operators on the dynamic block (internal)."""
+
+    model: object
+    q: list = field(default_factory=list)   # Maxwell branch forces, (nd,) each
+
+    def operators(self, Mdd, S, dt):
+        """``(viscous, jac, b, maxwell)``: viscous(v) force, the displacement
+        block of its Jacobian, the weight b of S in it, and per-branch
+        (decay, gain) of the Maxwell update."""
+        m = self.model
+        if m is None:
+            return None, None, 0.0, ()
+        if isinstance(m, Rayleigh):
+            return (lambda v: m.alpha * (Mdd @ v) + m.beta * (S @ v),
+                    m.alpha * Mdd + m.beta * S.sparse, m.beta, ())
+        if isinstance(m, KelvinVoigt):
+            return lambda v: m.tau * (S @ v), m.tau * S.sparse, m.tau, ()
+        if isinstance(m, Maxwell):
+            coef = []
+            for g, tau in m.branches:
+                e = np.exp(-dt / tau)
+                coef.append((e, g * (1 - e) * tau / dt))
+            return None, None, 0.0, tuple(coef)
+        raise InputError(f"unknown damping model {m!r}")
+
+
+def _initial_acceleration(system, x0, v0, load0, viscous, q_sum):
+    d = system.dynamic
+    Mdd = system.mass[d][:, d].tocsc()
+    rhs = load0[d] - system.residual(x0)[d] - q_sum
+    if viscous is not None:
+        rhs = rhs - viscous(v0[d])
+    a = np.zeros(system.n)
+    a[d] = spla.spsolve(Mdd, rhs)
+    return a
+
+
+def integrate(system: MechanicalSystem, x0, *, dt_s: float, n_steps: int, damping=None,
+              v0=None, load: Callable[[float], np.ndarray] | None = None,
+              observe: Callable[[np.ndarray], np.ndarray] | None = None,
+              scheme: GeneralizedAlpha = GeneralizedAlpha(1.0), rtol: float = 1e-8,
+              max_iter: int = 30) -> TransientResult:
+    """Integrate the system from rest-or-``v0`` at ``x0`` for ``n_steps`` steps.
+
+    Parameters
+    ----------
+    system : MechanicalSystem
+    x0 : (n,) ndarray, initial state (displacements and pressures).
+    dt_s : float, time step, s; n_steps : int.
+    damping : Rayleigh, KelvinVoigt, Maxwell or None.
+    v0 : (n,) ndarray, initial velocity (default 0).
+    load : callable t -> (n,) extra external force, N (default none).
+    observe : callable x -> ndarray, recorded at every step (default: x).
+    scheme : GeneralizedAlpha.
+    rtol : Newton tolerance on |residual| relative to ``system.force_scale``.
+
+    Raises
+    ------
+    ConvergenceError
+        Newton does not converge in ``max_iter`` iterations at some step.
+    """
+    if not (dt_s > 0 and n_steps >= 1):
+        raise InputError(f"need dt_s > 0 and n_steps >= 1, got {dt_s}, {n_steps}")
+    d = np.asarray(system.dynamic, bool)
+    alg = ~d
+    n = system.n
+    am, af, ga, be = scheme.alpha_m, scheme.alpha_f, scheme.gamma, scheme.beta
+    load = load or (lambda t: np.zeros(n))
+    observe = observe or (lambda x: x.copy())
+    M = system.mass.tocsr()
+    Mdd = M[d][:, d]
+    dmp = _Damping(damping)
+    if isinstance(damping, Maxwell):
+        dmp.q = [np.zeros(int(d.sum())) for _ in damping.branches]
+    x = np.array(x0, float)
+    v = np.zeros(n) if v0 is None else np.array(v0, float)
+    visc0, _, _, _ = dmp.operators(Mdd, _MaterialRate(system.tangent(x)[0], d), dt_s)
+    a = _initial_acceleration(system, x, v, load(0.0), visc0, sum(dmp.q) if dmp.q else 0.0)
+    tol = rtol * system.force_scale
+    t_out, obs, iters = [0.0], [observe(x)], []
+    for k in range(n_steps):
+        t_f = (k + 1 - af) * dt_s
+        x, v, a, it = _step(system, x, v, a, dt_s, t_f, load, dmp, M, Mdd, d, alg,
+                            (am, af, ga, be), tol, max_iter)
+        iters.append(it)
+        t_out.append((k + 1) * dt_s)
+        obs.append(observe(x))
+    return TransientResult(np.array(t_out), np.array(obs), x, v, np.array(iters))
+
+
+def _step(system, x, v, a, dt, t_f, load, dmp, M, Mdd, d, alg, coeffs, tol, max_iter):
+    """One generalized-alpha step with (modified) Newton; returns x, v, a, iterations."""
+    am, af, ga, be = coeffs
+    un, vn, an = x[d], v[d], a[d]
+    x_mid = x.copy()                 # predicted state at t_{n+1-alpha_f}
+    x_mid[d] = un + (1 - af) * dt * vn
+    Km, Kg = system.tangent(x_mid)   # Jacobian and damping operators, frozen over the step
+    S = _MaterialRate(Km, d)
+    viscous, Cjac, b_cond, mx = dmp.operators(Mdd, S, dt)
+    f_ext = load(t_f)
+    gain = sum(h for _, h in mx)
+
+    def kinematics(u1):
+        a1 = (u1 - un - dt * vn) / (be * dt * dt) - (0.5 - be) / be * an
+        v1 = vn + dt * ((1 - ga) * an + ga * a1)
+        return a1, v1
+
+    def residual(xn1):
+        u1 = xn1[d]
+        a1, v1 = kinematics(u1)
+        xf = xn1.copy()
+        xf[d] = (1 - af) * u1 + af * un
+        r = system.residual(xf) - f_ext
+        rd = r[d] + Mdd @ ((1 - am) * a1 + am * an)
+        if viscous is not None:
+            rd += viscous((1 - af) * v1 + af * vn)
+        if mx:
+            du = S @ (u1 - un)
+            for q, (e, h) in zip(dmp.q, mx):
+                rd += (1 - af) * (e * q + h * du) + af * q
+        r[d] = rd
+        return r
+
+    def factor(Km, Kg):
+        """Solver for the step Jacobian. The viscous pressure rate is condensed
+        exactly: the K_ad block is scaled by the total weight of the
+        condensed material tangent, and the pressure update is recovered
+        from the linearised constraint rows."""
+        K = (Km + Kg).tocsr()
+        cv = (1 - af) * ga / (be * dt)
+        Jdd = (1 - am) / (be * dt * dt) * Mdd + (1 - af) * K[d][:, d]
+        if Cjac is not None:
+            Jdd = Jdd + cv * Cjac
+        if mx:
+            Jdd = Jdd + (1 - af) * gain * S.sparse
+        w_ad = (1 - af) + cv * b_cond + (1 - af) * gain
+        lu = spla.splu(_assemble_blocks(K, Jdd, d, alg, w_ad).tocsc())
+        if not alg.any():
+            return lu.solve
+        Kad = K[alg][:, d]
+        lu_aa = spla.splu(K[alg][:, alg].tocsc())
+
+        def solve(r):
+            dx = lu.solve(r)
+            dx[alg] = lu_aa.solve(r[alg] - (1 - af) * (Kad @ dx[d]))
+            return dx
+        return solve
+
+    xn1 = x.copy()
+    xn1[d] = un + dt * vn      # predictor: constant velocity (safe after a release)
+    solve = factor(Km, Kg)
+    r = residual(xn1)
+    tol = max(tol, 1e-10 * np.linalg.norm(r))       # relative to the predictor residual
+    rn_prev = np.inf
+    for it in range(1, max_iter + 1):
+        xn1 = xn1 - solve(r)
+        r = residual(xn1)
+        rn = np.linalg.norm(r)
+        if rn <= tol:
+            break
+        if rn > 0.1 * rn_prev:    # slow contraction: refresh the Jacobian at the iterate
+            xf = xn1.copy()
+            xf[d] = (1 - af) * xn1[d] + af * un
+            solve = factor(*system.tangent(xf))
+        rn_prev = rn
+    else:
+        raise ConvergenceError(
+            f"transient Newton did not converge at t = {t_f:.4g} s "
+            f"(|residual| {rn:.3g} N > {tol:.3g} N after {max_iter} iterations)")
+    u1 = xn1[d]
+    a1, v1 = kinematics(u1)
+    if mx:
+        du = S @ (u1 - un)
+        dmp.q = [e * q + h * du for q, (e, h) in zip(dmp.q, mx)]
+    v_out, a_out = np.zeros_like(v), np.zeros_like(a)
+    v_out[d], a_out[d] = v1, a1
+    return xn1, v_out, a_out, it
+
+
+def _assemble_blocks(K, Jdd, d, alg, w_ad):
+    """Full step Jacobian: dd = Jdd, da = K_da, ad = w_ad K_ad, aa = K_aa."""
+    n = K.shape[0]
+    eye = sp.identity(n, format="csr")
+    Sd, Sa = eye[:, np.flatnonzero(d)], eye[:, np.flatnonzero(alg)]
+    J = K + Sd @ (Jdd - K[d][:, d]) @ Sd.T
+    if Sa.shape[1]:
+        J = J + (w_ad - 1.0) * (Sa @ K[alg][:, d] @ Sd.T)
+    return J
+
+
+# ---------------------------------------------------------------- the strip
+def strip_system(model, E: float, gravity: float = 9.81) -> MechanicalSystem:
+    """The :class:`MechanicalSystem` of a StripModel on its free dofs (gravity as dead load).
+
+    Unknowns are ``x[model.free_dofs]``; see :func:`full_vector`.
+    """
+    f = model.free_dofs
+    load = model.load_vector(gravity)
+    M = sp.block_diag([model.mass_matrix(), sp.csr_matrix((model.n_p, model.n_p))],
+                      format="csr")[f][:, f]
+
+    def state(xf):
+        return model.state_from_x(full_vector(model, xf))
+
+    def residual(xf):
+        try:
+            return (model.internal_force(state(xf), E) - load)[f]
+        except FloatingPointError:
+            raise ConvergenceError("transient: an element inverted (J <= 0)") from None
+
+    def tangent(xf):
+        try:
+            Km, Kg = model.tangent(state(xf), E)
+        except FloatingPointError:
+            raise ConvergenceError("transient: an element inverted (J <= 0)") from None
+        return Km[f][:, f], Kg[f][:, f]
+
+    scale = max(np.linalg.norm(load[:model.n_u]), E * model.strip.thickness_m * 1e-6)
+    return MechanicalSystem(M, f < model.n_u, residual, tangent, float(scale))
+
+
+def full_vector(model, xf) -> np.ndarray:
+    """Free-dof vector -> full unknown vector (zeros on the clamp), (n_dofs,)."""
+    x = np.zeros(model.n_dofs)
+    x[model.free_dofs] = xf
+    return x
+
+
+@dataclass(frozen=True)
+class DecayResult:
+    """Free decay of a hanging strip after a lateral tip pull.
+
+    Attributes
+    ----------
+    t_s : (nt,) ndarray, s (0 = release)
+    tip_mm : (nt, 2) ndarray, mm, lab frame (rest tip near (0, -L))
+    centerlines_mm : (nc, n, 2) ndarray or None, mm, every ``centerline_every`` steps
+    centerline_t_s : (nc,) ndarray or None, s
+    s_mm : (n,) ndarray, mm, arc length of the centerline samples
+    dt_s : float, s
+    pull_N : float, lateral tip force that held the release shape, N (whole width)
+    static : StaticResult, gravity equilibrium (before the pull)
+    newton_iterations : (nt-1,) int ndarray
+    """
+
+    t_s: np.ndarray
+    tip_mm: np.ndarray
+    centerlines_mm: np.ndarray | None
+    centerline_t_s: np.ndarray | None
+    s_mm: np.ndarray
+    dt_s: float
+    pull_N: float
+    static: object
+    newton_iterations: np.ndarray
+
+
+def simulate_decay(model, E: float, damping=None, release_mm: float = 10.0,
+                   duration_s: float = 1.0, dt_s: float | None = None,
+                   gravity: float = 9.81, steps_per_period: int = 60,
+                   centerline_every: int | None = None,
+                   scheme: GeneralizedAlpha = GeneralizedAlpha(1.0)) -> DecayResult:
+    """Gravity equilibrium, lateral tip pull to ``release_mm``, release, free decay.
+
+    Parameters
+    ----------
+    model : StripModel (any orientation; "lateral" is lab x)
+    E : float, Pa
+    damping : Rayleigh, KelvinVoigt, Maxwell or None
+    release_mm : float
+        Lateral tip displacement at release, mm (from the gravity equilibrium).
+    duration_s : float, s
+    dt_s : float or None
+        Time step, s; default: first period about the equilibrium / ``steps_per_period``.
+    gravity : float, m/s^2
+    centerline_every : int or None
+        Also record the centerline every this many steps.
+    scheme : GeneralizedAlpha (default rho_inf = 1, no numerical dissipation)
+
+    Returns
+    -------
+    DecayResult
+
+    Raises
+    ------
+    InputError, ConvergenceError
+    """
+    from .modal import modal_analysis
+    from .static import solve_static
+
+    if not (np.isfinite(release_mm) and release_mm != 0):
+        raise InputError(f"release_mm must be a non-zero number (mm), got {release_mm}")
+    if not (np.isfinite(duration_s) and duration_s > 0):
+        raise InputError(f"duration must be > 0 s, got {duration_s}")
+    st0 = solve_static(model, E, gravity=gravity)
+    if dt_s is None:
+        T1 = modal_analysis(model, E, 1, gravity=gravity, static=st0).periods_s[0]
+        dt_s = T1 / steps_per_period
+    if not (np.isfinite(dt_s) and dt_s > 0):
+        raise InputError(f"dt must be > 0 s, got {dt_s}")
+    pulled, pull = _pull_tip(model, E, st0, release_mm, gravity)
+    system = strip_system(model, E, gravity)
+    f = model.free_dofs
+    n_steps = int(np.ceil(duration_s / dt_s - 1e-9))
+    every = centerline_every or 0
+    rec = _Recorder(model, every)
+    res = integrate(system, pulled.state.x[f], dt_s=dt_s, n_steps=n_steps, damping=damping,
+                    observe=rec, scheme=scheme)
+    cl = np.array(rec.centerlines) if every else None
+    tc = res.t_s[::every] if every else None
+    log.info("decay: %d steps of %.4g s, mean %.2f Newton iterations", n_steps, dt_s,
+             res.newton_iterations.mean())
+    return DecayResult(res.t_s, res.observed, cl, tc, model.s_mm, float(dt_s), float(pull),
+                       st0, res.newton_iterations)
+
+
+class _Recorder:
+    """observe() for the strip: tip in mm (lab frame), centerline every k calls."""
+
+    def __init__(self, model, every):
+        self.model, self.every, self.k, self.centerlines = model, every, 0, []
+        self.tip0 = model.strip.reference_midline()[-1]
+
+    def __call__(self, xf):
+        x = full_vector(self.model, xf)
+        if self.every and self.k % self.every == 0:
+            self.centerlines.append(self.model.centerline_mm(x))
+        self.k += 1
+        return (self.tip0 + x[self.model.tip_dofs]) @ self.model.R_lab.T * 1e3
+
+
+def _pull_tip(model, E, st0, release_mm, gravity, tol_mm=1e-4, maxit=12):
+    """Static lateral tip force (lab x, N) putting the tip at x0 + release_mm (secant)."""
+    from .static import solve_static
+
+    x0 = st0.tip_mm[0]
+    P, prev = None, None
+    # first guess from the tangent compliance at the equilibrium
+    lu = model.factor_free(model.tangent_total(st0.state, E))
+    unit = model.load_vector(0.0, tip_load_N=(1.0, 0.0))
+    c = (model.midline_displacement_mm(model.solve_free(lu, unit)))[-1, 0]
+    P = release_mm / c
+    st = None
+    for _ in range(maxit):
+        st = solve_static(model, E, gravity=gravity, tip_load_N=(P, 0.0), warm=st or st0)
+        err = st.tip_mm[0] - x0 - release_mm
+        if abs(err) <= tol_mm:
+            return st, P
+        if prev is None:
+            P_new = P - err / c
+        else:
+            P_new = P - err * (P - prev[0]) / (err - prev[1])
+        prev, P = (P, err), P_new
+    raise ConvergenceError(f"tip pull to {release_mm} mm did not converge "
+                           f"(last error {err:.3g} mm)")

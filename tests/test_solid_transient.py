@@ -1,0 +1,201 @@
+"""Transient dynamics and damping: generalized-alpha on mechanical systems and the strip.
+
+Truths computed here, independently of matcal.solid.modal/damping:
+the trapezoidal rule's discrete frequency, dense eigen-solves of the
+pressure-condensed stiffness, and characteristic polynomials of one mode
+with each damping model (numpy roots).
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.linalg as sl
+import scipy.sparse as sp
+import skfem as fem
+from scipy.optimize import least_squares
+from skfem.helpers import ddot, div, dot, sym_grad
+
+from matcal.errors import ConvergenceError, InputError
+from matcal.solid.damping import KelvinVoigt, Maxwell, Rayleigh
+from matcal.solid.transient import GeneralizedAlpha, MechanicalSystem, integrate
+
+
+# ---------------------------------------------------------------- a linear mixed system
+def linear_mixed_strip(L=0.1, h=0.004, E=1e6, nu=0.45, rho=1000.0, nx=16, ny=2, geo=0.0,
+                       g=0.0):
+    """Linear plane-strain cantilever, P2 displacement / P1 pressure (p = lam div u).
+
+    ``geo`` adds an artificial geometric stiffness ``geo * M`` (a uniform
+    spring foundation) so that the material share of the modes is < 1.
+    Returns (system, K_mat, K_geo) on the free dofs.
+    """
+    m = fem.MeshTri.init_tensor(np.linspace(0, L, nx + 1), np.linspace(-h / 2, h / 2, ny + 1))
+    bu = fem.Basis(m, fem.ElementVector(fem.ElementTriP2()))
+    bp = bu.with_element(fem.ElementTriP1())
+    mu, lam = E / (2 * (1 + nu)), E * nu / ((1 + nu) * (1 - 2 * nu))
+
+    @fem.BilinearForm
+    def a(u, v, w):
+        return 2 * mu * ddot(sym_grad(u), sym_grad(v))
+
+    @fem.BilinearForm
+    def b(p, v, w):
+        return p * div(v)
+
+    @fem.BilinearForm
+    def c(p, q, w):
+        return -p * q / lam
+
+    @fem.BilinearForm
+    def mass(u, v, w):
+        return rho * dot(u, v)
+
+    @fem.LinearForm
+    def grav(v, w):
+        return -rho * g * v[1]
+
+    B = b.assemble(bp, bu)
+    K = sp.bmat([[a.assemble(bu), B], [B.T, c.assemble(bp)]]).tocsr()
+    M = sp.block_diag([mass.assemble(bu), sp.csr_matrix((bp.N, bp.N))]).tocsr()
+    f = np.concatenate([grav.assemble(bu), np.zeros(bp.N)])
+    clamp = bu.get_dofs(lambda x: np.isclose(x[0], 0.0)).all()
+    free = np.setdiff1d(np.arange(bu.N + bp.N), clamp)
+    K, M, f = K[free][:, free], M[free][:, free], f[free]
+    Kg = geo * M
+    Kt = K + Kg
+    system = MechanicalSystem(mass=M, dynamic=free < bu.N, residual=lambda x: Kt @ x - f,
+                              tangent=lambda x: (K, Kg), force_scale=1.0)
+    return system, K, Kg
+
+
+def dense_modes(system, Kmat, Kgeo, k=2):
+    """Dense eigenpairs of the pressure-condensed problem (independent truth)."""
+    d = system.dynamic
+    a = ~d
+    K = (Kmat + Kgeo).toarray()
+    Km = Kmat.toarray()
+
+    def schur(A):
+        return A[np.ix_(d, d)] - A[np.ix_(d, a)] @ np.linalg.solve(A[np.ix_(a, a)], A[np.ix_(a, d)])
+
+    Mdd = system.mass.toarray()[np.ix_(d, d)]
+    lam, V = sl.eigh(schur(K), Mdd, subset_by_index=[0, k - 1])
+    Ks = schur(Km)
+    share = np.array([V[:, i] @ Ks @ V[:, i] / lam[i] for i in range(k)])  # V M-normalised
+    return np.sqrt(lam), share, V
+
+
+def start_in_mode(system, Kmat, Kgeo, V, i=0, amp=1e-3):
+    """Full initial vector of mode i (pressure from the constraint rows)."""
+    d = system.dynamic
+    a = ~d
+    x = np.zeros(system.n)
+    x[d] = amp * V[:, i] / np.abs(V[:, i]).max()
+    K = (Kmat + Kgeo).tocsr()
+    x[a] = -sp.linalg.spsolve(K[a][:, a].tocsc(), K[a][:, d] @ x[d])
+    return x
+
+
+def fit_damped(t, y, w0):
+    """Least-squares fit of A exp(-sigma t) cos(wd t + phi) + c; returns (sigma, wd)."""
+    def resid(p):
+        A, s, wd, ph, c = p
+        return A * np.exp(-s * t) * np.cos(wd * t + ph) + c - y
+    p = least_squares(resid, [y[0], 0.5, w0, 0.0, 0.0], x_scale="jac").x
+    return p[1], p[2]
+
+
+@pytest.fixture(scope="module")
+def mixed():
+    system, Km, Kg = linear_mixed_strip(geo=200.0, nx=10)
+    w, s, V = dense_modes(system, Km, Kg)
+    return system, Km, Kg, w, s, V
+
+
+# ---------------------------------------------------------------- integrator
+def test_undamped_frequency_is_trapezoidal_rule(mixed):
+    """rho_inf = 1 is the trapezoidal rule: discrete frequency 2/dt atan(w dt / 2), no decay."""
+    system, Km, Kg, w, s, V = mixed
+    x0 = start_in_mode(system, Km, Kg, V)
+    tip = int(np.argmax(np.abs(x0) * system.dynamic))   # a displacement dof
+    T = 2 * np.pi / w[0]
+    dt = T / 20
+    res = integrate(system, x0, dt_s=dt, n_steps=200, observe=lambda x: x[tip])
+    sigma, wd = fit_damped(res.t_s, res.observed, w[0])
+    assert wd == pytest.approx(2 / dt * np.arctan(w[0] * dt / 2), rel=2e-4)
+    assert abs(sigma) < 1e-4 * w[0]                # zeta < 1e-4 (fit resolution)
+    assert res.newton_iterations.max() <= 2          # linear: exact Jacobian
+
+
+def test_numerical_dissipation_only_when_asked(mixed):
+    system, Km, Kg, w, s, V = mixed
+    x0 = start_in_mode(system, Km, Kg, V, i=1)
+    tip = int(np.argmax(np.abs(x0) * system.dynamic))   # a displacement dof
+    dt = 2 * np.pi / w[1] / 4                     # coarse for mode 2: rho_inf acts
+    amp = {}
+    for rho in (1.0, 0.5):
+        res = integrate(system, x0, dt_s=dt, n_steps=120, observe=lambda x: x[tip],
+                        scheme=GeneralizedAlpha(rho))
+        amp[rho] = np.abs(res.observed[-40:]).max() / abs(x0[tip])
+    assert amp[1.0] == pytest.approx(1.0, abs=0.02)
+    assert amp[0.5] < 0.5
+
+
+def _predicted_zeta(damping, w, s):
+    """Independent single-mode truth: roots of each model's characteristic polynomial.
+
+    x ~ exp(i lam t); zeta = Im(lam) / |lam| of the oscillatory root.
+    """
+    w2 = w * w
+    if isinstance(damping, Rayleigh):
+        c = damping.alpha + damping.beta * s * w2          # -lam^2 + i c lam + w2 = 0
+        roots = np.roots([-1, 1j * c, w2])
+    elif isinstance(damping, KelvinVoigt):
+        roots = np.roots([-1, 1j * damping.tau * s * w2, w2])
+    else:
+        (g, tau), = damping.branches
+        # (-lam^2 + w2)(1 + i lam tau) + s w2 g i lam tau = 0
+        roots = np.roots([-1j * tau, -1, 1j * tau * w2 * (1 + s * g), w2])
+    osc = roots[np.abs(roots.real) > 0.5 * w]
+    lam = osc[np.argmax(osc.real)]
+    return lam.imag / abs(lam)
+
+
+@pytest.mark.parametrize("damping", [Rayleigh(0.5, 0.0), Rayleigh(0.0, 0.004),
+                                     Rayleigh(0.5, 0.002), KelvinVoigt(0.004),
+                                     Maxwell(((0.3, 0.01),)), Maxwell(((0.5, 0.02),))],
+                         ids=["alpha", "beta", "alpha+beta", "kelvin-voigt", "maxwell",
+                              "maxwell-slow"])
+def test_decay_matches_modal_damping(mixed, damping):
+    """Measured zeta of a mode-1 decay vs its single-mode prediction (share < 1)."""
+    system, Km, Kg, w, s, V = mixed
+    assert 0.3 < s[0] < 0.8                             # geometric stiffness matters
+    x0 = start_in_mode(system, Km, Kg, V)
+    tip = int(np.argmax(np.abs(x0) * system.dynamic))   # a displacement dof
+    dt = 2 * np.pi / w[0] / 60
+    res = integrate(system, x0, dt_s=dt, n_steps=300, damping=damping,
+                    observe=lambda x: x[tip])
+    sigma, wd = fit_damped(res.t_s, res.observed, w[0])
+    zeta = sigma / np.hypot(sigma, wd)
+    tol = 0.02 if isinstance(damping, Rayleigh) else 0.03
+    assert zeta == pytest.approx(_predicted_zeta(damping, w[0], s[0]), rel=tol)
+    assert res.newton_iterations.max() <= 2
+
+
+def test_bad_input():
+    system, _, _ = linear_mixed_strip(nx=4)
+    with pytest.raises(InputError):
+        integrate(system, np.zeros(system.n), dt_s=-1.0, n_steps=3)
+    with pytest.raises(InputError):
+        GeneralizedAlpha(1.5)
+
+
+def test_nonconvergence_is_one_line():
+    """A residual that cannot be satisfied -> ConvergenceError, one line."""
+    M = sp.identity(1, format="csr")
+    system = MechanicalSystem(M, np.array([True]), residual=lambda x: np.array([1.0 + x[0] ** 2]),
+                              tangent=lambda x: (sp.csr_matrix([[2 * x[0] + 1e-3]]),
+                                                 sp.csr_matrix((1, 1))))
+    with pytest.raises(ConvergenceError) as exc:
+        integrate(system, np.zeros(1), dt_s=1e3, n_steps=2, max_iter=5)
+    assert "\n" not in str(exc.value)
