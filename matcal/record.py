@@ -274,20 +274,28 @@ def camera_block(homography_mm_to_px, image_size_px=None, distortion=None,
     return out
 
 
-def downsample_series(series: Mapping, max_points: int = _MAX_POINTS) -> dict:
+def downsample_series(series: Mapping, max_points: int = _MAX_POINTS,
+                      envelope_keys: tuple = ("trace", "residual_mm")) -> dict:
     """Thin every array longer than ``max_points`` rows to at most that many rows.
 
     Arrays of the same length get the same row selection (first and last row
-    always kept), so ``t_s`` and ``trace`` stay aligned. Scalars, strings and
-    dicts pass through. Floats are kept to 7 significant digits.
+    always kept), so ``t_s`` and ``trace`` stay aligned. When one of
+    ``envelope_keys`` is in a group, the rows are chosen by min/max decimation
+    of that array (its smallest and largest value in each of
+    ``max_points / 2`` equal buckets), so an oscillation of many cycles keeps
+    its envelope instead of aliasing; other groups are thinned at a uniform
+    stride. Scalars, strings and dicts pass through. Floats are kept to 7
+    significant digits.
     """
     arrays = {k: v for k, v in series.items()
               if not isinstance(v, (str, Mapping)) and np.ndim(v) >= 1}
     picks = {}
-    for k, v in arrays.items():
-        n = len(v)
+    for key in [k for k in envelope_keys if k in arrays] + list(arrays):
+        n = len(arrays[key])
         if n > max_points and n not in picks:
-            picks[n] = np.unique(np.linspace(0, n - 1, max_points).round().astype(int))
+            picks[n] = (_minmax_rows(np.asarray(arrays[key], float), max_points)
+                        if key in envelope_keys and np.ndim(arrays[key]) == 1
+                        else np.unique(np.linspace(0, n - 1, max_points).round().astype(int)))
     out = {}
     for k, v in series.items():
         if k in arrays:
@@ -298,6 +306,19 @@ def downsample_series(series: Mapping, max_points: int = _MAX_POINTS) -> dict:
         else:
             out[k] = _plain(v)
     return out
+
+
+def _minmax_rows(a: np.ndarray, max_points: int) -> np.ndarray:
+    """Row indices: first, last, and the argmin/argmax of ``a`` in each bucket."""
+    n = len(a)
+    edges = np.linspace(0, n, max(max_points // 2 - 1, 1) + 1).round().astype(int)
+    rows = [0, n - 1]
+    filled = np.where(np.isfinite(a), a, np.nan)
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        seg = filled[lo:hi]
+        if hi > lo and np.isfinite(seg).any():
+            rows += [lo + int(np.nanargmin(seg)), lo + int(np.nanargmax(seg))]
+    return np.unique(rows)[:max_points]
 
 
 def record_to_json(rec: Mapping) -> str:

@@ -266,7 +266,7 @@ def test_downsample_keeps_pairs_and_ends():
     out = downsample_series({"t_s": t, "trace": np.sin(3 * t), "short": [1, 2],
                              "envelope": {"x0": 1.0}, "trace_unit": "mm"}, max_points=500)
     ts, tr = np.array(out["t_s"]), np.array(out["trace"])
-    assert len(ts) == 500 and ts[0] == 0 and ts[-1] == 8
+    assert len(ts) <= 500 and ts[0] == 0 and ts[-1] == 8
     np.testing.assert_allclose(tr, np.sin(3 * ts), atol=1e-5)  # 7 digits of t
     assert out["short"] == [1, 2] and out["envelope"] == {"x0": 1.0} and out["trace_unit"] == "mm"
 
@@ -346,3 +346,24 @@ def test_json_text_round_trips(with_series):
     text = record_to_json(rec)
     assert json.loads(text) == rec
     assert ('"series": {' in text) == with_series
+
+
+def test_downsample_keeps_envelope_of_fast_oscillation():
+    """384 cycles in 131072 samples: stride thinning aliases, min/max keeps the envelope."""
+    t = np.arange(131072) / 51200.0
+    env = 70.0 * np.exp(-2.0 * t)
+    x = env * np.cos(2 * np.pi * 151.3 * t)
+    out = downsample_series({"t_s": t, "trace": x, "trace_fit": x}, max_points=1500)
+    ts, xs = np.array(out["t_s"]), np.array(out["trace"])
+    assert len(ts) <= 1500 and np.all(np.diff(ts) > 0)
+    np.testing.assert_allclose(out["trace_fit"], xs)             # pairs kept
+    # in every 0.05 s window (7.6 cycles) the kept peaks equal the true peaks
+    win = (t // 0.05).astype(int)
+    wins = (ts // 0.05).astype(int)
+    true_max = np.array([x[win == w].max() for w in np.unique(wins)])
+    kept_max = np.array([xs[wins == w].max() for w in np.unique(wins)])
+    np.testing.assert_allclose(kept_max, true_max, rtol=2e-3)
+    # whereas a uniform stride (87 samples, 0.26 cycles) misses them by 4 % (median)
+    rows = np.linspace(0, x.size - 1, 1500).round().astype(int)
+    stride_max = np.array([x[rows][win[rows] == w].max() for w in np.unique(wins)])
+    assert np.median(stride_max / true_max) < 0.98 and np.min(stride_max / true_max) < 0.95

@@ -231,6 +231,10 @@ def plot_decay(t_s, trace, path, fit=None, envelope: Mapping | None = None, unit
                title: str = "Free decay and fitted envelope") -> Path:
     """The decay trace with the fitted damped sinusoid and its envelope.
 
+    Top: the signal; bottom: its peaks on a log scale, where an exponential
+    (linear, viscous) decay is a straight line and amplitude-dependent
+    damping bends it.
+
     Parameters
     ----------
     t_s : (nt,) array_like, s
@@ -241,48 +245,66 @@ def plot_decay(t_s, trace, path, fit=None, envelope: Mapping | None = None, unit
         ``x0, zeta, omega_rad_s, t0_s, offset`` (see :func:`envelope_curve`).
     """
     t, x = np.asarray(t_s, float), np.asarray(trace, float)
+    off = float(envelope.get("offset", 0.0)) if envelope else 0.0
+    e = envelope_curve(t, envelope) if envelope else None
     with _rc():
-        fig, ax = _figure(7.0, 3.2)
-        ax = ax[0, 0]
-        ax.plot(t, x, ".", ms=2.2, color=COLORS["measured"], label="measured")
+        fig, ax = _figure(7.0, 5.2, nrows=2, sharex=True,
+                          gridspec_kw={"height_ratios": (1.3, 1.0)})
+        top, bot = ax[0, 0], ax[1, 0]
+        top.plot(t, x, ".", ms=2.2, color=COLORS["measured"], label="measured")
         if fit is not None:
-            ax.plot(t, np.asarray(fit, float), "-", lw=1.0, color=COLORS["model"],
-                    label="fitted damped sinusoid")
-        if envelope:
-            off = float(envelope.get("offset", 0.0))
-            e = envelope_curve(t, envelope)
-            ax.plot(t, off + e, "-", lw=1.6, color=COLORS["envelope"],
-                    label=f"envelope, ζ = {float(envelope['zeta']):.4g}")
-            ax.plot(t, off - e, "-", lw=1.6, color=COLORS["envelope"])
+            top.plot(t, np.asarray(fit, float), "-", lw=1.0, color=COLORS["model"],
+                     label="fitted damped sinusoid")
+        if e is not None:
+            top.plot(t, off + e, "-", lw=1.6, color=COLORS["envelope"],
+                     label=f"envelope, ζ = {float(envelope['zeta']):.4g}")
+            top.plot(t, off - e, "-", lw=1.6, color=COLORS["envelope"])
         what = "tip displacement" if unit in ("mm", "m", "um", "µm", "px") else "signal"
-        ax.set(xlabel="time (s)", ylabel=f"{what} ({unit})", title=title)
-        ax.legend(loc="upper right")
+        top.set(ylabel=f"{what} ({unit})", title=title if envelope or fit is not None else "Free decay")
+        top.legend(loc="upper right")
+        _log_peaks(bot, t, x - off, e, unit)
         return _save(fig, path)
+
+
+def _log_peaks(ax, t, x, e, unit):
+    """Peaks of |x| (local maxima) on a log axis, with the envelope."""
+    from scipy.signal import find_peaks
+
+    a = np.abs(np.nan_to_num(x, nan=0.0))
+    idx, _ = find_peaks(a)
+    if idx.size:
+        ax.semilogy(t[idx], a[idx], ".", ms=2.5, color=COLORS["measured"], label="|signal| peaks")
+    if e is not None:
+        ax.semilogy(t, e, "-", lw=1.6, color=COLORS["envelope"], label="envelope")
+    if idx.size or e is not None:
+        ax.legend(loc="upper right")
+        from matplotlib.ticker import FormatStrFormatter, NullFormatter
+        lo, hi = ax.get_ylim()
+        narrow = hi / lo < 30 if lo > 0 else False
+        ax.yaxis.set_minor_formatter(FormatStrFormatter("%g") if narrow else NullFormatter())
+        ax.yaxis.set_major_formatter(FormatStrFormatter("%g"))
+    ax.set(xlabel="time (s)", ylabel=f"peak amplitude ({unit})")
 
 
 def plot_log_decrement(amplitude, log_decrement, path, unit: str = "mm",
                        title: str = "Log decrement vs amplitude") -> Path:
-    """Per-cycle log decrement against the cycle amplitude.
+    """Log decrement against amplitude (per cycle or from the backbone).
 
-    A flat line is linear (viscous) damping; a slope is amplitude-dependent
+    A flat line is linear (viscous) damping; a trend is amplitude-dependent
     damping (drag grows with amplitude, dry friction with falling amplitude).
     """
     a, d = np.asarray(amplitude, float), np.asarray(log_decrement, float)
     with _rc():
-        fig, ax = _figure(5.2, 3.2)
+        fig, ax = _figure(5.6, 3.2)
         ax = ax[0, 0]
-        ax.plot(a, d, "o", ms=4, color=COLORS["model"], mfc="white", label="per cycle")
-        ok = np.isfinite(a) & np.isfinite(d)
-        if ok.sum() >= 3:
-            k = np.polyfit(a[ok], d[ok], 1)
-            aa = np.linspace(a[ok].min(), a[ok].max(), 50)
-            fit = np.polyval(k, aa)
-            change = (fit[-1] - fit[0]) / abs(np.mean(fit)) if np.mean(fit) else np.nan
-            ax.plot(aa, fit, "-", color=COLORS["before"], lw=1.0,
-                    label=f"linear trend: {100 * change + 0.0:+.1f} % from smallest to largest amplitude")
-        ax.set(xlabel=f"cycle amplitude ({unit})", ylabel="log decrement δ", title=title)
-        ax.legend(loc="best")
+        ax.plot(a, d, *_marker_style(len(a)), color=COLORS["model"])
+        ax.set(xlabel=f"amplitude ({unit})", ylabel="log decrement δ", title=title)
         return _save(fig, path)
+
+
+def _marker_style(n: int):
+    """Open markers for a few points (cycles), a line for a dense backbone."""
+    return ("o-",) if n <= 60 else ("-",)
 
 
 def plot_backbone(amplitude, frequency_hz, damping_ratio, path, unit: str = "mm",
@@ -291,11 +313,12 @@ def plot_backbone(amplitude, frequency_hz, damping_ratio, path, unit: str = "mm"
     a = np.asarray(amplitude, float)
     with _rc():
         fig, ax = _figure(7.5, 3.0, ncols=2)
-        ax[0, 0].plot(a, np.asarray(frequency_hz, float), "o-", ms=3.5, lw=0.8,
+        style = _marker_style(len(a))
+        ax[0, 0].plot(a, np.asarray(frequency_hz, float), *style, ms=3.5, lw=1.0,
                       color=COLORS["model"])
         ax[0, 0].set(xlabel=f"amplitude ({unit})", ylabel="frequency (Hz)")
         ax[0, 0].ticklabel_format(axis="y", useOffset=False)
-        ax[0, 1].plot(a, np.asarray(damping_ratio, float), "o-", ms=3.5, lw=0.8,
+        ax[0, 1].plot(a, np.asarray(damping_ratio, float), *style, ms=3.5, lw=1.0,
                       color=COLORS["envelope"])
         ax[0, 1].set(xlabel=f"amplitude ({unit})", ylabel="damping ratio ζ")
         fig.suptitle(title)
