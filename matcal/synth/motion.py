@@ -213,11 +213,13 @@ def decay_motion(static_mm, shapes_mm, omega, zeta, release_mm: float, duration_
 
 def decay_from_solid(spec, E: float, release_mm: float, duration_s: float, zeta=None,
                      rayleigh: tuple | None = None, n_modes: int = 2, effects=None,
-                     dt_s: float | None = None, material: str = "neo-hookean") -> DecayMotion:
+                     dt_s: float | None = None, material: str = "neo-hookean",
+                     kappa0_per_m: float = 0.0) -> DecayMotion:
     """Decay of a specimen from matcal.solid: static hanging shape + prestressed modes.
 
     Give either ``zeta`` (scalar or per mode) or ``rayleigh=(alpha, beta)``
     (modal zeta from the material share, docs/internals.md convention).
+    ``kappa0_per_m`` is a stress-free initial curvature (effect ``initial_curvature``).
     """
     from ..solid import StripModel, modal_analysis, solve_static
 
@@ -225,7 +227,7 @@ def decay_from_solid(spec, E: float, release_mm: float, duration_s: float, zeta=
         raise InputError(f"a decay motion needs a decay specimen, got {spec.setup.test!r}")
     if (zeta is None) == (rayleigh is None):
         raise InputError("give exactly one of zeta or rayleigh=(alpha, beta)")
-    model = StripModel.from_specimen(spec, material=material)
+    model = StripModel.from_specimen(spec, material=material, kappa0_per_m=kappa0_per_m)
     st = solve_static(model, E)
     modal = modal_analysis(model, E, n_modes=n_modes, static=st)
     z = zeta if rayleigh is None else rayleigh_zeta(modal.omega, modal.material_share, *rayleigh)
