@@ -160,7 +160,7 @@ def _undistort(p, k, c, r0):
     if k[0] == 0 and k[1] == 0:
         return p.copy()
     r = rd.copy()
-    for _ in range(8):
+    for _ in range(5):
         r2 = r * r
         f = r * (1 + k[0] * r2 + k[1] * r2 * r2) - rd
         r = r - f / (1 + 3 * k[0] * r2 + 5 * k[1] * r2 * r2)
@@ -217,11 +217,11 @@ def line_samples(image, pitch_px: float, mask=None) -> tuple:
     """
     import cv2
     d = _darkness(image)
-    kk = int(np.clip(round(0.6 * pitch_px), 3, 31)) | 1
+    kk = int(np.clip(round(0.8 * pitch_px), 5, 41)) | 1
     ok = _paper_mask(image, 2 * kk + 1)
     if mask is not None:
         ok &= np.asarray(mask, bool)
-    hw = int(np.clip(round(0.25 * pitch_px), 1, 6))
+    hw = int(np.clip(np.floor(0.42 * pitch_px - 0.2), 1, 8))
     out = []
     for fam, ksize in ((0, (kk, 1)), (1, (1, kk))):
         ker = cv2.getStructuringElement(cv2.MORPH_RECT, ksize)
@@ -236,20 +236,30 @@ def _peaks(T, ok, hw, fam) -> _Samples:
     """Row-wise local maxima of T refined to a centroid; transposed for fam 1."""
     lo, hi = np.percentile(T[ok], [5, 99.5]) if ok.any() else (0.0, 1.0)
     thr = lo + 0.2 * (hi - lo)
+    base = float(np.percentile(T[ok], 40)) if ok.any() else 0.0
     mid = T[:, hw:-hw]
     pk = (mid > T[:, hw - 1:-hw - 1]) & (mid >= T[:, hw + 1:T.shape[1] - hw + 1]) & (mid > thr)
     pk &= ok[:, hw:-hw]
     r, c = np.nonzero(pk)
     c = c + hw
-    offs = np.arange(-hw, hw + 1)
-    win = T[r[:, None], c[:, None] + offs]
-    win = win - win.min(axis=1, keepdims=True)
-    s = win.sum(axis=1)
-    good = s > 0
-    sub = c[good] + (win[good] @ offs) / s[good]
-    amp = T[r[good], c[good]]
-    xy = np.column_stack([sub, r[good]]) if fam == 0 else np.column_stack([r[good], sub])
+    sub, amp, good = _subpixel(T, r, c, hw, base)
+    r = r[good]
+    xy = np.column_stack([sub, r]) if fam == 0 else np.column_stack([r, sub])
     return _Samples(xy.astype(float), amp.astype(float), fam)
+
+
+def _subpixel(T, r, c, hw, base):
+    """Peak position along rows: centroid of ``T - base`` over +-hw px.
+
+    For a line profile integrated over the pixel area the centroid of the
+    samples is exact when the window holds the whole profile (no pixel locking).
+    """
+    offs = np.arange(-hw, hw + 1)
+    win = np.maximum(T[r[:, None], c[:, None] + offs] - base, 0.0)
+    s = win.sum(axis=1)
+    good = np.nonzero(s > 0)[0]
+    off = (win[good] @ offs) / s[good]
+    return c[good] + off, T[r[good], c[good]], good
 
 
 # ---------------------------------------------------------------- rough grid (spectrum)
@@ -323,7 +333,7 @@ def _initial_affine(image, mask, pitch_px):
     d = _darkness(image)
     h, w = d.shape
     n = int(min(256, 2 ** np.floor(np.log2(min(h, w)))))
-    kk = int(np.clip(round(0.6 * pitch_px), 3, 31)) | 1
+    kk = int(np.clip(round(0.8 * pitch_px), 5, 41)) | 1
     ok = _paper_mask(image, 2 * kk + 1)
     if mask is not None:
         ok &= np.asarray(mask, bool)
@@ -389,9 +399,11 @@ def _pitch_weights(p, xy, fam, c, r0):
     return 1.0 / np.hypot(gx[ar, fam], gy[ar, fam])
 
 
-def _nonlinear_fit(p0, xy, idx, fam, c, r0, fit_k=True):
+def _nonlinear_fit(p0, xy, idx, fam, c, r0, fit_k=True, weight=None):
     from scipy.optimize import least_squares
     wpx = _pitch_weights(p0, xy, fam, c, r0)
+    if weight is not None:
+        wpx = wpx * weight
     free = np.arange(10) if fit_k else np.arange(8)
 
     def fun(pf):
@@ -423,7 +435,7 @@ def _grow(p, xy, fam, seed, c, r0, size):
         sel = dist <= R
         idx, ok = _assign(p, xy[sel], fam[sel], c, r0)
         s = np.nonzero(sel)[0][ok]
-        s = s[::max(1, len(s) // 15000)]
+        s = s[::max(1, len(s) // 8000)]
         idx_s = np.round(_model_uv(p, xy[s], c, r0)[np.arange(len(s)), fam[s]])
         if len(s) < 50 or len(np.unique(fam[s])) < 2:
             raise MeasurementError("no graph-paper grid found (too few consistent line points)")
@@ -506,7 +518,7 @@ def _scale_std(p, res, c, r0, size, pitch_mm, shift, n_lines):
 
 
 def calibrate_grid(image, pitch_mm: float = 1.0, major_every: int = 10,
-                   mask=None, max_samples: int = 30000) -> CameraModel:
+                   mask=None, max_samples: int = 20000) -> CameraModel:
     """Fit the camera model to the graph paper seen in one image.
 
     Parameters
@@ -548,6 +560,8 @@ def calibrate_grid(image, pitch_mm: float = 1.0, major_every: int = 10,
     xy = np.vstack([s.xy for s in samples])
     amp = np.concatenate([s.amp for s in samples])
     fam = np.concatenate([np.full(len(s.xy), s.family) for s in samples])
+    thin = slice(None, None, max(1, len(xy) // 120000))
+    xy, amp, fam = xy[thin], amp[thin], fam[thin]
     if len(xy) < 200:
         raise MeasurementError("no graph-paper grid found (too few line points)")
     # affine in px -> parameters on normalised coordinates
@@ -559,31 +573,46 @@ def calibrate_grid(image, pitch_mm: float = 1.0, major_every: int = 10,
 
 
 def _finish(p, xy, amp, fam, c, r0, size, pitch_mm, every, max_samples) -> CameraModel:
-    """Final robust fit, major-line index, statistics and acceptance checks."""
+    """Final robust fit, major-line index, statistics and acceptance checks.
+
+    Major and minor samples are weighted by their own robust scatter: thin
+    minor lines imaged narrower than a pixel are pixel-locked (up to ~0.15 px),
+    the wider major lines are not.
+    """
     idx, ok = _assign(p, xy, fam, c, r0, tol=0.25)
     inlier_frac = float(ok.mean())
     xy, amp, fam, idx = xy[ok], amp[ok], fam[ok], idx[ok]
-    step = max(1, len(xy) // max_samples)
-    for _ in range(2):
-        sub = slice(None, None, step)
-        p, res = _nonlinear_fit(p, xy[sub], idx[sub], fam[sub], c, r0)
-        r = _residual_px(p, xy, idx, fam, _pitch_weights(p, xy, fam, c, r0), c, r0)
-        sig = 1.4826 * np.median(np.abs(r))
-        keep = np.abs(r) < max(3.0 * sig, 0.05)
-        xy, amp, fam, idx, r = xy[keep], amp[keep], fam[keep], idx[keep], r[keep]
-    n_lines = tuple(len(np.unique(idx[fam == f])) for f in (0, 1))
-    cov = _coverage(xy, size)
-    rms = float(np.sqrt(np.mean(r ** 2)))
-    _accept(n_lines, cov, rms, inlier_frac)
     shift = [_major_offset(idx[fam == f], amp[fam == f], every) for f in (0, 1)]
     majors = all(s is not None for s in shift)
     if not majors:
         log.warning("major grid lines not recognised; paper origin is arbitrary")
     shift = [s or 0 for s in shift]
+    is_major = ((idx - np.where(fam == 0, shift[0], shift[1])) % every == 0) & majors
+    wcls = np.ones(len(xy))
+    step = max(1, len(xy) // max_samples)
+    for _ in range(3):
+        sub = slice(None, None, step)
+        p, res = _nonlinear_fit(p, xy[sub], idx[sub], fam[sub], c, r0, weight=wcls[sub])
+        r = _residual_px(p, xy, idx, fam, _pitch_weights(p, xy, fam, c, r0), c, r0)
+        keep = np.ones(len(xy), bool)
+        for cls in (is_major, ~is_major):
+            if cls.sum() < 20:
+                continue
+            sig = max(1.4826 * float(np.median(np.abs(r[cls]))), 0.01)
+            keep[cls] = np.abs(r[cls]) < 3.0 * sig
+            wcls[cls] = 1.0 / sig
+        xy, amp, fam, idx, r = xy[keep], amp[keep], fam[keep], idx[keep], r[keep]
+        is_major, wcls = is_major[keep], wcls[keep]
+        step = max(1, len(xy) // max_samples)
+    n_lines = tuple(len(np.unique(idx[fam == f])) for f in (0, 1))
+    cov = _coverage(xy, size)
+    rms = float(np.sqrt(np.mean(r ** 2)))
+    _accept(n_lines, cov, rms, inlier_frac)
     pitch_px = float(np.median(_pitch_weights(p, xy[::50], fam[::50], c, r0)))
+    ref = is_major if is_major.sum() >= 200 else np.ones(len(xy), bool)
     std = _scale_std(p, res, c, r0, size, pitch_mm, shift, sum(n_lines))
     stats = dict(mm_per_px_std=std, residual_px=rms,
-                 straightness_px=_straightness(r, xy, idx, fam, 5 * pitch_px),
+                 straightness_px=_straightness(r[ref], xy[ref], idx[ref], fam[ref], 5 * pitch_px),
                  n_lines=n_lines, n_samples=int(len(xy)), majors_found=majors, coverage=cov)
     return _camera(p, c, r0, size, pitch_mm, shift, **stats)
 
