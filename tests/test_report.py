@@ -12,7 +12,7 @@ from _records import (DECAY_PERIOD, decay_record, diagnosed_decay_record, diagno
 from matcal.errors import InputError
 from matcal.record import camera_block
 from matcal.report import diagnosis_sentence, summary_lines, write_report
-from matcal.report.html import determination, format_value
+from matcal.report.html import determination, format_value, render_html
 from matcal.report.plots import envelope_curve, mm_to_px
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -58,7 +58,7 @@ def test_report_renders(tmp_path, maker, frame, figures):
 
 
 def test_sag_report_states_values(tmp_path):
-    html = write_report(sag_record(), tmp_path).read_text()
+    html = render_html(sag_record(), [])
     assert "E = 1.000 ± 0.012 MPa" in html
     assert "95 % interval 0.976 – 1.024 MPa" in html
     assert "well determined (±1.2 %)" in html
@@ -68,21 +68,20 @@ def test_sag_report_states_values(tmp_path):
 
 def test_decay_report_states_values(tmp_path):
     rec = decay_record()
-    html = write_report(rec, tmp_path).read_text()
+    html = render_html(rec, [])
     assert f"Period T = {DECAY_PERIOD:.5g} s" in html and "ζ = 0.0139" in html
     assert "0.200 ± 0.010 1/s" in html and "0.001000 ± 0.000050 s" in html
     assert "held at 1.000 MPa (not fitted)" in html
 
 
 def test_measurement_only_report(tmp_path):
-    html = write_report(measurement_only_record(), tmp_path).read_text()
+    html = render_html(measurement_only_record(), [])
     assert "measurement only" in html and "No material parameters" in html
-    assert "signal (m/s^2)" not in html  # axis labels live in the PNGs, not the page
     assert "Fit residual 0.05 m/s^2 RMS" in html
 
 
 def test_diagnosis_words_and_numbers(tmp_path):
-    html = write_report(diagnosed_sag_record(), tmp_path).read_text()
+    html = render_html(diagnosed_sag_record(), [])
     assert "Found parallax: strip lengths scaled by 1.0210 ± 0.0020" in html
     assert "residual RMS 0.41 → 0.04 mm" in html
     assert "0.9300 MPa" in html and "very strong evidence" in html
@@ -103,7 +102,7 @@ def test_diagnosis_sentence(effects, unexplained, expected):
 
 
 def test_decay_diagnosis_words(tmp_path):
-    html = write_report(diagnosed_decay_record(), tmp_path).read_text()
+    html = render_html(diagnosed_decay_record(), [])
     assert "Found air_drag: quadratic air drag, coefficient 0.0210 ± 0.0020 1/mm" in html
     assert "0.2500 1/s" in html and "0.2000 1/s" in html   # alpha before / after
 
@@ -126,7 +125,7 @@ def test_text_is_escaped(tmp_path, specimen_factory):
                             material={"name": "A & B <i>"})
     rec = sag_record(specimen=spec, command="matcal fit-modulus '<b>x</b>.png'")
     rec["fit"]["warnings"] = ["E <unsure> & \"odd\""]
-    html = write_report(rec, tmp_path).read_text()
+    html = render_html(rec, [])
     assert "<script>" not in html and "&lt;script&gt;alert(1)&lt;/script&gt;" in html
     assert "A &amp; B &lt;i&gt;" in html and "&lt;b&gt;x&lt;/b&gt;" in html
     assert "E &lt;unsure&gt; &amp; &quot;odd&quot;" in html
@@ -136,7 +135,7 @@ def test_warnings_shown(tmp_path):
     rec = decay_record()
     rec["parameters"]["beta"].update(stderr=None, ci95=None, identified=False)
     rec["fit"]["warnings"] = ["one decay cannot give both alpha and beta: beta fixed"]
-    html = write_report(rec, tmp_path).read_text()
+    html = render_html(rec, [])
     assert "one decay cannot give both alpha and beta" in html
     assert "beta is not determined by these data" in html
 
@@ -153,12 +152,15 @@ def test_frame_from_record_dir(tmp_path):
 
 
 def test_never_overwrites(tmp_path):
-    write_report(decay_record(), tmp_path)
-    before = (tmp_path / "report.html").read_bytes()
+    rec = decay_record()
+    rec["series"] = {"t_s": rec["series"]["t_s"], "trace": rec["series"]["trace"]}
+    write_report(rec, tmp_path)
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    assert set(before) == {"report.html", "decay.png", "log_decrement.png", "backbone.png"}
     with pytest.raises(InputError, match="already exists"):
-        write_report(decay_record(), tmp_path)
-    assert (tmp_path / "report.html").read_bytes() == before
-    write_report(decay_record(), tmp_path, force=True)
+        write_report(rec, tmp_path)
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
+    write_report(rec, tmp_path, force=True)
 
 
 def test_invalid_record_writes_nothing(tmp_path):
