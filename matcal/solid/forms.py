@@ -45,8 +45,9 @@ def point_fields(law, u_field, p_field, x, axisymmetric: bool, mixed: bool) -> d
 
     Returns
     -------
-    dict with ``F``, ``S``, ``Cinv``, ``G`` (dg/dE) as (3, 3, nel, nqp) arrays and
-    ``p``, ``g``, ``J`` as (nel, nqp) arrays.
+    dict with ``F``, ``S``, ``Cinv``, ``G`` (dg/dE), ``P = F S w`` and ``FG = F G w``
+    (w the integration weight) as (3, 3, nel, nqp) arrays and ``p``, ``g``, ``J``
+    as (nel, nqp) arrays.
     """
     H = gradient3(u_field, x, axisymmetric)
     F = identity3(H) + H
@@ -57,8 +58,11 @@ def point_fields(law, u_field, p_field, x, axisymmetric: bool, mixed: bool) -> d
     Cinv = inv3(C)
     g = law.constraint(C, J)
     p = p_field if mixed else law.lam * g
-    return {"F": F, "S": law.stress(C, Cinv, p), "Cinv": Cinv,
-            "G": law.constraint_grad(C, Cinv), "p": p, "g": g, "J": J}
+    S = law.stress(C, Cinv, p)
+    G = law.constraint_grad(C, Cinv)
+    wt = weight(x, axisymmetric)
+    return {"F": F, "S": S, "Cinv": Cinv, "G": G, "p": p, "g": g, "J": J,
+            "P": mul(F, S) * wt, "FG": mul(F, G) * wt}
 
 
 def _dE(F, Gv):
@@ -67,11 +71,40 @@ def _dE(F, Gv):
     return 0.5 * (A + np.swapaxes(A, 0, 1))
 
 
+class _PerFunction:
+    """Per-basis-function tensors, reused while one ``asm`` call runs.
+
+    scikit-fem calls a bilinear form once per (trial j, test i) pair with the
+    same basis-function objects, so the trial-side tensor ``dP[du]`` and the
+    test gradient are computed once per function instead of once per pair.
+    Entries hold strong references and are matched by identity (``is``), so
+    they cannot leak from one assembly (or state) into the next.
+    """
+
+    def __init__(self):
+        self._w = None
+        self._store = {}
+
+    def __call__(self, tag, field, w, compute):
+        if w is not self._w:
+            self._w, self._store = w, {}
+        hit = self._store.get((tag, id(field)))
+        if hit is None or hit[0] is not field:
+            hit = (field, compute(field, w))
+            self._store[(tag, id(field))] = hit
+        return hit[1]
+
+
 def make_forms(law, axisymmetric: bool, mixed: bool) -> SimpleNamespace:
     """Decorated forms of one law / kinematics / formulation.
 
     The forms read the quadrature fields of :func:`point_fields` from the
-    keyword arguments ``F, S, Cinv, G, p, g`` given to ``asm``.
+    keyword arguments ``F, S, Cinv, G, p, P, FG`` given to ``asm`` (``P = F S``
+    and ``FG = F dg/dE``, both already multiplied by the integration weight).
+
+    Written with the first Piola–Kirchhoff stress ``P = F S``:
+    ``K(du, v) = ∫ grad v : dP[du]`` with ``dP = grad du S + F dS[dE(du)]``
+    (geometric + material part).
 
     Returns
     -------
@@ -80,26 +113,32 @@ def make_forms(law, axisymmetric: bool, mixed: bool) -> SimpleNamespace:
     ``geometric_uu``, ``coupling_up``, ``pressure_pp`` (BilinearForm).
     """
     lam = law.lam
+    memo = _PerFunction()
 
-    def grad_v(v, w):
+    def grad_of(v, w):
         return gradient3(v, w.x, axisymmetric)
 
-    def mat(Gu, Gv, w):
+    def grad_v(v, w):
+        return memo("grad", v, w, grad_of)
+
+    def dP_mat(u, w):
         F = np.asarray(w["F"])
-        dEu, dEv = _dE(F, Gu), _dE(F, Gv)
-        k = ddot(dEv, law.dstress(np.asarray(w["Cinv"]), np.asarray(w["p"]), dEu))
+        dEu = _dE(F, grad_of(u, w))
+        dS = law.dstress(np.asarray(w["Cinv"]), np.asarray(w["p"]), dEu)
         if not mixed:
             G = np.asarray(w["G"])
-            k = k + lam * ddot(G, dEu) * ddot(G, dEv)
-        return k
+            dS = dS + lam * ddot(G, dEu) * G
+        return mul(F, dS) * weight(w.x, axisymmetric)
 
-    def geo(Gu, Gv, w):
-        return ddot(np.asarray(w["S"]), mul(np.swapaxes(Gv, 0, 1), Gu))
+    def dP_geo(u, w):
+        return mul(grad_of(u, w), np.asarray(w["S"])) * weight(w.x, axisymmetric)
+
+    def dP_all(u, w):
+        return dP_mat(u, w) + dP_geo(u, w)
 
     @LinearForm
     def residual_u(v, w):
-        Gv = grad_v(v, w)
-        return ddot(np.asarray(w["S"]), _dE(np.asarray(w["F"]), Gv)) * weight(w.x, axisymmetric)
+        return ddot(grad_v(v, w), np.asarray(w["P"]))
 
     @LinearForm
     def residual_p(q, w):
@@ -107,21 +146,19 @@ def make_forms(law, axisymmetric: bool, mixed: bool) -> SimpleNamespace:
 
     @BilinearForm
     def tangent_uu(u, v, w):
-        Gu, Gv = grad_v(u, w), grad_v(v, w)
-        return (mat(Gu, Gv, w) + geo(Gu, Gv, w)) * weight(w.x, axisymmetric)
+        return ddot(grad_v(v, w), memo("all", u, w, dP_all))
 
     @BilinearForm
     def material_uu(u, v, w):
-        return mat(grad_v(u, w), grad_v(v, w), w) * weight(w.x, axisymmetric)
+        return ddot(grad_v(v, w), memo("mat", u, w, dP_mat))
 
     @BilinearForm
     def geometric_uu(u, v, w):
-        return geo(grad_v(u, w), grad_v(v, w), w) * weight(w.x, axisymmetric)
+        return ddot(grad_v(v, w), memo("geo", u, w, dP_geo))
 
     @BilinearForm
     def coupling_up(q, v, w):
-        dEv = _dE(np.asarray(w["F"]), grad_v(v, w))
-        return q * ddot(np.asarray(w["G"]), dEv) * weight(w.x, axisymmetric)
+        return q * ddot(grad_v(v, w), np.asarray(w["FG"]))
 
     @BilinearForm
     def pressure_pp(q, r, w):

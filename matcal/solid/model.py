@@ -195,6 +195,16 @@ class StripModel:
         return self.n_u + self.n_p
 
     @property
+    def dof_component(self) -> np.ndarray:
+        """(n_u,) 0 for x-displacement dofs, 1 for y-displacement dofs."""
+        if "comp" not in self._cache:
+            comp = np.zeros(self.n_u, dtype=int)
+            ub = self.ub
+            comp[np.concatenate([ub.nodal_dofs[1], ub.facet_dofs[1], ub.interior_dofs[1]])] = 1
+            self._cache["comp"] = comp
+        return self._cache["comp"]
+
+    @property
     def mixed(self) -> bool:
         return self.formulation == "mixed"
 
@@ -278,7 +288,7 @@ class StripModel:
 
     @staticmethod
     def _kw(fl: dict) -> dict:
-        return {k: fl[k] for k in ("F", "S", "Cinv", "G", "p", "g")}
+        return {k: fl[k] for k in ("F", "S", "Cinv", "G", "p", "g", "P", "FG")}
 
     def internal_force(self, state: State, E: float, fl: dict | None = None) -> np.ndarray:
         """Internal force ``E * f(x; 1)``, (n_dofs,); pressure rows carry the constraint."""

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ConvergenceError, InputError
+from .elastica import elastica_guess, solve_elastica, straight_coordinates
 from .model import State, StripModel
 
 __all__ = ["StaticResult", "solve_static", "newton"]
@@ -150,11 +151,13 @@ def solve_static(model: StripModel, E: float, gravity: float = 9.81,
         st = model.zero_state()
         return _result(model, st, E, model.factor_free(model.tangent_total(st, E)), load, 0, 0)
     start = warm.state if isinstance(warm, StaticResult) else warm
+    if start is None:
+        start = _elastica_start(model, E, gravity, angle, tip_load_N)
     if start is not None:
         out = newton(model, start, E, load)
         if out is not None:
             return _result(model, out[0], E, out[1], load, out[2], 1)
-        log.info("warm start did not converge; load stepping from zero")
+        log.info("Newton from the warm/elastica start did not converge; load stepping")
     st, lu, n_it, n_steps = _load_stepping(model, E, load)
     return _result(model, st, E, lu, load, n_it, n_steps)
 
@@ -178,6 +181,27 @@ def _load_stepping(model, E, load):
         if k <= 4:
             step *= 2.0
     return st, lu, n_it, n_steps
+
+
+def _elastica_start(model, E, gravity, angle, tip_load_N):
+    """Predictor: the inextensible elastica mapped onto the mesh (planar models only)."""
+    if model.axisymmetric:
+        return None
+    strip = model.strip
+    b_lab = gravity * np.array([np.sin(angle), -np.cos(angle)])
+    q = model.R_lab.T @ b_lab * model.density_kg_m3 * strip.thickness_m
+    P = np.zeros(2) if tip_load_N is None else model.R_lab.T @ np.asarray(tip_load_N, float) / model.width_m
+    mu, lam = model.law.mu, model.law.lam
+    EI = E * 4.0 * mu * (mu + lam) / (lam + 2.0 * mu) * strip.thickness_m ** 3 / 12.0
+    sol = solve_elastica(strip.length_m, EI, q, P, strip.kappa0)
+    if sol is None:
+        return None
+    locs = model.ub.doflocs
+    X, Y = straight_coordinates(locs, strip.kappa0)
+    pos = elastica_guess(np.clip(X, 0.0, strip.length_m), Y, sol)
+    u = pos[model.dof_component, np.arange(model.n_u)] - locs[model.dof_component, np.arange(model.n_u)]
+    u[model.clamped_dofs] = 0.0
+    return State(u, np.zeros(model.n_p))
 
 
 def _result(model, st, E, lu, load, n_it, n_steps) -> StaticResult:
