@@ -86,7 +86,8 @@ def measure(s, xy, *, noise=0.0, seed=0, scale=1.0, every=1, offset=(0.0, 0.0), 
             scale_rel_std=0.0):
     """Points of a truth curve as a 'measurement': subsampled, scaled, offset, noisy."""
     rng = np.random.default_rng(seed)
-    s, xy = s[::every], xy[::every] * scale + np.asarray(offset)
+    idx = np.unique(np.r_[np.arange(0, len(s), every), len(s) - 1])   # keep root and tip
+    s, xy = s[idx], xy[idx] * scale + np.asarray(offset)
     xy = xy + rng.normal(0.0, noise, xy.shape) if noise else xy
     return Meas(s, xy, np.ones(len(s)), t_s, scale_rel_std)
 

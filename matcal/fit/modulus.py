@@ -10,10 +10,11 @@ for and the extra parameters of any diagnosis effect:
 name               what it does to the model curve         null value
 =================  ======================================  ==========
 ``offset``         translation (``offset_x_mm``, ``offset_y_mm``)  0
-``rotation``       rigid rotation about the origin (camera roll), rad  0
 ``parallax``       scale factor on lengths (strip nearer the camera)   1
-``clamp_rotation`` root tangent angle (compliant clamp), rad           0
-``gravity_tilt``   gravity direction rotated, rad                      0
+``clamp_rotation`` root tangent angle (compliant clamp; gravity        0
+                   unchanged), rad
+``gravity_tilt``   grid turned relative to gravity and the level       0
+                   clamp: rigid rotation of the specimen, rad
 ``initial_curvature`` uniform stress-free curvature, 1/mm              0
 ``creep``          E(t) = E / (1 + r t) across frames, r in 1/s        0
 =================  ======================================  ==========
@@ -54,7 +55,6 @@ DENSITY_REL_STD = 0.01
 #: effect -> (parameter names, null values, bounds, units)
 SAG_EFFECTS = {
     "offset": (("offset_x_mm", "offset_y_mm"), (0.0, 0.0), ((-5, 5), (-5, 5)), ("mm", "mm")),
-    "rotation": (("rotation_rad",), (0.0,), ((-0.2, 0.2),), ("rad",)),
     "parallax": (("parallax",), (1.0,), ((0.8, 1.25),), ("1",)),
     "clamp_rotation": (("clamp_rotation_rad",), (0.0,), ((-0.5, 0.5),), ("rad",)),
     "gravity_tilt": (("gravity_tilt_rad",), (0.0,), ((-0.3, 0.3),), ("rad",)),
@@ -176,7 +176,11 @@ def default_forward(spec, model=None):
 
 @dataclass(frozen=True)
 class SagFit:
-    """One fit of a :class:`SagProblem`: internal vector, result, per-frame residuals."""
+    """One fit of a :class:`SagProblem`: internal vector, result, per-frame residuals.
+
+    ``residuals[j]`` are the (unweighted) signed normal distances of frame j's
+    points, at ``s_mm[j]``; ``weighted`` is what the fit minimised.
+    """
 
     x: np.ndarray
     names: tuple
@@ -186,6 +190,8 @@ class SagFit:
     curves: tuple             # per measurement model curve (n, 2), mm
     effects: tuple
     nuisances: tuple
+    tip_residuals: np.ndarray = None   # (2 frames,) weighted tangential end distances (tip, root), mm
+    weighted: np.ndarray = None        # the whole weighted residual vector the fit minimised
 
     @property
     def E(self) -> float:
@@ -193,11 +199,11 @@ class SagFit:
 
     @property
     def rss(self) -> float:
-        r = np.concatenate(self.residuals)
-        return float(r @ r)
+        return float(self.weighted @ self.weighted)
 
     @property
     def n_points(self) -> int:
+        """Centerline points fitted (all frames; tip terms not counted)."""
         return int(sum(len(r) for r in self.residuals))
 
 
@@ -205,7 +211,7 @@ class SagProblem:
     """Measured centerlines + specimen + forward model; ``fit(effects)`` refits."""
 
     def __init__(self, measurements, spec, *, model=None, nuisances=("offset",),
-                 weights="confidence"):
+                 weights="confidence", use_tip=True):
         ms = measurements if isinstance(measurements, (list, tuple)) else [measurements]
         self.meas = [as_centerline(m) for m in ms]
         if spec.setup.test != "sag":
@@ -213,6 +219,7 @@ class SagProblem:
         self.spec = spec
         self.forward = default_forward(spec, model)
         self.nuisances = tuple(nuisances)
+        self.use_tip = bool(use_tip)
         self.w = [np.sqrt(m.confidence) if weights == "confidence" else np.ones(len(m.s_mm))
                   for m in self.meas]
         self.times = np.array([m.t_s if m.t_s is not None else 0.0 for m in self.meas])
@@ -249,16 +256,16 @@ class SagProblem:
         """Per measurement: curve (n, 2) and {param: dcurve (n, 2)}."""
         p = dict(zip(names, x))
         E0 = math.exp(p["lnE"])
-        k, rho = p.get("parallax", 1.0), p.get("rotation_rad", 0.0)
+        k = p.get("parallax", 1.0)
         phi, psi = p.get("clamp_rotation_rad", 0.0), p.get("gravity_tilt_rad", 0.0)
         k0, r = p.get("initial_curvature_per_mm", 0.0), p.get("creep_rate_per_s", 0.0)
         off = np.array([p.get("offset_x_mm", 0.0), p.get("offset_y_mm", 0.0)])
-        ga = psi - phi
+        ga = -phi                                   # gravity seen from the turned clamp
         out = []
         for t in self.times:
             Ej = E0 / (1.0 + r * t)
             base = self._solve(Ej, ga, k0)
-            R = lambda v, a=rho + phi: rotate(v, a)  # noqa: E731
+            R = lambda v, a=psi + phi: rotate(v, a)  # noqa: E731
             core = R(base.centerline_mm)
             curve = off + k * core
             d = {}
@@ -273,16 +280,12 @@ class SagProblem:
                 if "parallax" in p:
                     d["parallax"] = core
                 perp = k * rotate(core, math.pi / 2)
-                if "rotation_rad" in p:
-                    d["rotation_rad"] = perp
-                if "gravity_tilt_rad" in p or "clamp_rotation_rad" in p:
+                if "gravity_tilt_rad" in p:
+                    d["gravity_tilt_rad"] = perp
+                if "clamp_rotation_rad" in p:
                     h = 1e-4
                     dga = (self._solve(Ej, ga + h, k0).centerline_mm - base.centerline_mm) / h
-                    dga = k * R(dga)
-                    if "gravity_tilt_rad" in p:
-                        d["gravity_tilt_rad"] = dga
-                    if "clamp_rotation_rad" in p:
-                        d["clamp_rotation_rad"] = perp - dga
+                    d["clamp_rotation_rad"] = perp - k * R(dga)
                 if "initial_curvature_per_mm" in p:
                     h = 1e-5
                     dk = (self._solve(Ej, ga, k0 + h).centerline_mm - base.centerline_mm) / h
@@ -291,7 +294,14 @@ class SagProblem:
         return out
 
     def residual_jacobian(self, x, names):
-        rs, Js, projs = [], [], []
+        """Weighted residual (normal distances, then one tip term per frame) and Jacobian.
+
+        The end terms are the tangential distances of the measured tip (the
+        point of largest ``s_mm``) from the model tip and of the measured root
+        point from the model root: normal distances alone cannot tell a model
+        curve that runs on past either measured end (order per frame: tip, root).
+        """
+        rs, Js, projs, tips, tipJ = [], [], [], [], []
         for m, w, (curve, d) in zip(self.meas, self.w, self.model_curves(x, names)):
             pr = project_to_curve(m.centerline_mm, curve)
             rs.append(w * pr.distance)
@@ -301,7 +311,27 @@ class SagProblem:
                     J[:, i] = w * pr.derivative(np.asarray(d[n]))
             Js.append(J)
             projs.append(pr)
-        return np.concatenate(rs), np.vstack(Js), projs
+            if self.use_tip:
+                for j, a, b in ((int(np.argmax(m.s_mm)), -1, -2), (int(np.argmin(m.s_mm)), 0, 1)):
+                    sg = 1.0 if a == -1 else -1.0
+                    chord = sg * (curve[a] - curve[b])
+                    ln = np.linalg.norm(chord)
+                    tan = chord / ln
+                    gap = m.centerline_mm[j] - curve[a]
+                    tips.append(w[j] * tan @ gap)
+                    row = []
+                    for n in names:
+                        if n not in d:
+                            row.append(0.0)
+                            continue
+                        dn = np.asarray(d[n])
+                        dchord = sg * (dn[a] - dn[b])
+                        dtan = (dchord - tan * (tan @ dchord)) / ln
+                        row.append(w[j] * (dtan @ gap - tan @ dn[a]))
+                    tipJ.append(row)
+        r = np.concatenate(rs + [np.asarray(tips, float)])
+        J = np.vstack(Js + ([np.asarray(tipJ, float)] if tips else []))
+        return r, J, projs
 
     # ------------------------------------------------------------------ fit
     def initial_lnE(self) -> float:
@@ -349,8 +379,9 @@ class SagProblem:
         result = self._result(x, names, units, r, J, params)
         curves = tuple(c for c, _ in self.model_curves(x, names, with_jac=False))
         res = tuple(p.distance for p in projs)
+        ntip = 2 * len(self.meas) if self.use_tip else 0
         return SagFit(x, tuple(names), result, res, tuple(m.s_mm for m in self.meas), curves,
-                      tuple(effects), self.nuisances)
+                      tuple(effects), self.nuisances, r[len(r) - ntip:].copy(), r.copy())
 
     # ----------------------------------------------------------- uncertainty
     def _result(self, x, names, units, r, J, params) -> FitResult:
@@ -378,8 +409,17 @@ class SagProblem:
         if scale_std > 0:
             projs = [project_to_curve(m.centerline_mm, c)
                      for m, (c, _) in zip(self.meas, self.model_curves(x, names, with_jac=False))]
-            dr = np.concatenate([w * np.einsum("ij,ij->i", p.direction, m.centerline_mm)
-                                 for m, w, p in zip(self.meas, self.w, projs)])
+            dr = [w * np.einsum("ij,ij->i", p.direction, m.centerline_mm)
+                  for m, w, p in zip(self.meas, self.w, projs)]
+            if self.use_tip:
+                cs = [c for c, _ in self.model_curves(x, names, with_jac=False)]
+                ends = []
+                for m, w, c in zip(self.meas, self.w, cs):
+                    for j, a, b in ((int(np.argmax(m.s_mm)), -1, -2), (int(np.argmin(m.s_mm)), 0, 1)):
+                        tan = (c[a] - c[b]) * (1 if a == -1 else -1)
+                        ends.append(w[j] * tan @ m.centerline_mm[j] / np.linalg.norm(tan))
+                dr.append(np.array(ends))
+            dr = np.concatenate(dr)
             sens = input_sensitivity(Jo, dr)
             res = res.with_input_uncertainty("scale", dict(zip(out_names, sens)), scale_std,
                                              "1 (relative)")
@@ -432,7 +472,7 @@ def fit_modulus(measurements, spec, *, model=None, nuisances=("offset",), effect
     model : forward model, "rod", "solid" or None
         None: the finite-element strip (:class:`SolidSag`) if available.
     nuisances : tuple of str
-        From ``offset`` (2 parameters) and ``rotation``.
+        ``("offset",)`` (2 parameters) or ``()``.
     effects : tuple of str
         Diagnosis effects to include (see :data:`SAG_EFFECTS`).
 

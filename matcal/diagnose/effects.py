@@ -1,0 +1,352 @@
+"""The effect library: each vocabulary effect as a model extension.
+
+A *problem* wraps one kind of measurement and refits it with a chosen set of
+effects; each effect adds one to four parameters with a null value that
+means "absent". The greedy loop (:mod:`matcal.diagnose.loop`) only sees the
+protocol ``fit(effects, start) -> Trial`` and ``candidates()``.
+
+Sag (centerlines, :class:`SagDiagnosis`) -- extensions of
+:class:`matcal.fit.modulus.SagProblem`:
+
+- ``parallax``: lengths scaled by ``k`` (value ``k``, unit 1);
+- ``clamp_rotation``: the root turns by ``phi`` under the moment (solve with
+  gravity turned by ``-phi`` in the clamp frame, rotate back); value the root
+  angle in deg, with the rotational stiffness ``M_root / phi`` beside it;
+- ``gravity_tilt``: the grid is turned relative to gravity (and to the level
+  clamp): a rigid rotation of the whole specimen, value in deg;
+- ``initial_curvature``: uniform stress-free curvature, 1/mm;
+- ``creep`` (video with several frames in time only): ``E(t) = E0/(1 + r t)``.
+
+Decay (a tip trace, :class:`DecayDiagnosis`): the envelope ``A(t)`` of a
+single mode ``x = c + A(t) cos(w_d t + phi)`` obeys, cycle-averaged,
+``dA/dt = -zeta w A - (4/3pi) c_d w A^2 - 2 mu / (pi w)`` for the modal
+equation ``q'' + 2 zeta w q' + w^2 q + c_d |q'| q' + mu sign(q') = 0``:
+
+- ``air_drag``: ``c_d`` in 1/mm (decrement grows linearly with amplitude);
+- ``coulomb_friction``: ``mu`` in mm/s^2 (a straight-line envelope);
+- ``second_mode``: a second damped sinusoid (ratio of initial amplitudes,
+  phase, frequency, decay rate); only where the sampling resolves it.
+
+``gravity_prestress`` is a frequency-level check of a bending-only baseline
+(:func:`prestress_check`).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import ConvergenceError, InputError
+from ..fit.modulus import SAG_EFFECTS, SagProblem
+from ..fit.result import Parameter, least_squares_fit
+
+__all__ = ["Trial", "SagDiagnosis", "DecayDiagnosis", "decay_envelope", "prestress_check",
+           "PrestressCheck", "SAG_CANDIDATES", "DECAY_CANDIDATES", "VOCABULARY"]
+
+VOCABULARY = ("parallax", "clamp_rotation", "gravity_tilt", "initial_curvature", "creep",
+              "air_drag", "coulomb_friction", "second_mode", "gravity_prestress")
+SAG_CANDIDATES = ("parallax", "clamp_rotation", "gravity_tilt", "initial_curvature", "creep")
+DECAY_CANDIDATES = ("air_drag", "coulomb_friction", "second_mode")
+
+
+@dataclass(frozen=True)
+class Trial:
+    """One fit of a problem with a set of effects.
+
+    rss : weighted residual sum of squares; k : varied parameters;
+    segments : ordered residual pieces (for noise floor / structure);
+    result : FitResult; params : name -> value (the record's parameters);
+    state : problem-specific (for warm starts); effects : tuple of names;
+    summary : the parameters the record's before/after blocks show.
+    """
+
+    rss: float
+    k: int
+    segments: tuple
+    result: object
+    params: dict
+    state: object
+    effects: tuple
+    summary: dict = field(default_factory=dict)
+
+    @property
+    def n(self) -> int:
+        return int(sum(len(s) for s in self.segments))
+
+    @property
+    def rms(self) -> float:
+        return math.sqrt(self.rss / max(self.n, 1))
+
+
+# ------------------------------------------------------------------ sag
+class SagDiagnosis:
+    """Sag centerlines as a diagnosis problem (wraps :class:`SagProblem`)."""
+
+    kind = "sag"
+    unit = "mm"
+
+    def __init__(self, problem: SagProblem):
+        self.problem = problem
+
+    def candidates(self):
+        times = self.problem.times
+        timed = len(times) >= 3 and np.ptp(times) > 0
+        return tuple(c for c in SAG_CANDIDATES if c != "creep" or timed)
+
+    def fit(self, effects=(), start: Trial | None = None) -> Trial:
+        f = self.problem.fit(tuple(effects), start=None if start is None else start.state)
+        w = self.problem.w
+        ends = (np.asarray(f.tip_residuals).reshape(-1, 2) if f.tip_residuals is not None
+                and len(f.tip_residuals) else np.zeros((len(f.residuals), 0)))
+        segs = tuple(np.concatenate([e[1:], (wj * r)[np.argsort(s)], e[:1]])
+                     for r, s, wj, e in zip(f.residuals, f.s_mm, w, ends))
+        return Trial(f.rss, len(f.names), segs, f.result, {"E": f.E}, f, tuple(effects),
+                     {"E": f.E})
+
+    def effect_value(self, trial: Trial, name: str) -> dict:
+        """{value, unit, stderr, z, extra...} of an effect's parameter in ``trial``."""
+        pname = SAG_EFFECTS[name][0][0]
+        null = SAG_EFFECTS[name][1][0]
+        p = trial.result.params[pname]
+        v, se = p.value, trial.result.budget[pname]["statistical"].stderr
+        z = abs(v - null) / se if se > 0 else math.inf
+        out = {"value": v, "unit": p.unit, "stderr": se, "z": z,
+               "max_correlation": _max_corr(trial.result, pname)}
+        if name in ("clamp_rotation", "gravity_tilt"):
+            out.update(value=math.degrees(v), stderr=math.degrees(se), unit="deg")
+        if name == "clamp_rotation":
+            from ..fit.geometry import elastica_sag
+            M = elastica_sag(self.problem.spec, trial.params["E"],
+                             gravity_angle_rad=-v).root_moment_Nm_per_m
+            out["stiffness_Nm_per_rad_per_m"] = (M / v) if v else math.inf
+        return out
+
+
+# ------------------------------------------------------------------ decay
+def decay_envelope(t, A0, a, drag_b=0.0, fric_f=0.0):
+    """Envelope of ``dA/dt = -a A - b A^2 - f`` from ``A(0) = A0`` (closed forms; 0 after stop)."""
+    t = np.asarray(t, float)
+    if drag_b == 0.0 and fric_f == 0.0:
+        return A0 * np.exp(-a * t)
+    if fric_f == 0.0:
+        e = np.exp(-a * t)
+        return a * A0 * e / (a + drag_b * A0 * (1.0 - e)) if a > 0 else A0 / (1 + drag_b * A0 * t)
+    if drag_b == 0.0:
+        A = (A0 + fric_f / a) * np.exp(-a * t) - fric_f / a if a > 0 else A0 - fric_f * t
+        return np.maximum(A, 0.0)
+    # both: Riccati with constant term, integrate numerically on the sample times
+    from scipy.integrate import solve_ivp
+    sol = solve_ivp(lambda _t, y: -a * y - drag_b * y * y - fric_f, (t.min(), t.max()), [A0],
+                    t_eval=t, rtol=1e-9, atol=1e-12, method="LSODA")
+    return np.maximum(sol.y[0], 0.0) if sol.success else np.full_like(t, np.nan)
+
+
+_DECAY_PARAMS = {
+    "air_drag": (("air_drag_per_mm", 0.0, 0.0, 10.0, "1/mm"),),
+    "coulomb_friction": (("coulomb_mm_s2", 0.0, 0.0, 1e5, "mm/s^2"),),
+    "second_mode": (("mode2_ratio", 0.0, -2.0, 2.0, "1"), ("mode2_phase", 0.0, -10, 10, "rad"),
+                    ("mode2_hz", 0.0, 0.0, np.inf, "Hz"), ("mode2_zeta", 0.02, 0.0, 0.5, "1")),
+}
+
+
+class DecayDiagnosis:
+    """A tip (or sensor) trace of a single free decay as a diagnosis problem.
+
+    Parameters
+    ----------
+    t_s, x : (n,) ndarray
+        Time (s) and signal (mm for video).
+    f0_hz, zeta0 : float, optional
+        Start values (e.g. from :func:`matcal.fit.trace.analyse_trace`).
+    mode2_hz : float, optional
+        Predicted second natural frequency (e.g. modal analysis); default: the
+        residual's spectral peak above 1.5 f0.
+    """
+
+    kind = "decay"
+    unit = "mm"
+
+    def __init__(self, t_s, x, f0_hz=None, zeta0=None, mode2_hz=None):
+        t = np.asarray(t_s, float)
+        x = np.asarray(x, float)
+        if t.ndim != 1 or t.shape != x.shape or t.size < 20:
+            raise InputError("a decay trace needs matching 1-D time and signal arrays (>= 20 samples)")
+        self.t, self.x = t - t[0], x
+        self.fs = 1.0 / float(np.median(np.diff(t)))
+        if f0_hz is None or zeta0 is None:
+            from ..fit.trace import analyse_trace
+            an = analyse_trace(t, x)
+            f0_hz, zeta0 = an.frequency_hz, an.damping_ratio
+        self.f0, self.z0 = float(f0_hz), float(zeta0)
+        self.mode2_hz = mode2_hz
+
+    def candidates(self):
+        out = []
+        env = np.abs(self.x - np.median(self.x))
+        spread = np.percentile(env[: max(len(env) // 8, 5)], 95) / max(
+            np.percentile(env[-max(len(env) // 8, 5):], 95), 1e-12)
+        if spread > 1.5:            # amplitude varies enough to show amplitude dependence
+            out += ["air_drag", "coulomb_friction"]
+        if self.fs > 2 * 2.0 * self.f0 * 1.2:   # second mode (>= 2 f0) resolved by sampling
+            out.append("second_mode")
+        return tuple(out)
+
+    def _layout(self, effects):
+        a0 = np.abs(self.x - np.mean(self.x)).max()
+        ps = [Parameter("offset_mm", float(np.mean(self.x)), unit="mm"),
+              Parameter("amplitude_mm", float(a0), 0.0, 10 * a0 + 1e-9, unit="mm"),
+              Parameter("phase_rad", 0.0, -10.0, 10.0, unit="rad"),
+              Parameter("frequency_hz", self.f0, 0.5 * self.f0, 2.0 * self.f0, unit="Hz"),
+              Parameter("damping_ratio", max(self.z0, 1e-5), 0.0, 0.9, unit="1")]
+        for e in effects:
+            for (n, v, lo, hi, u) in _DECAY_PARAMS[e]:
+                if n == "mode2_hz":          # a second mode lies well above the first
+                    lo, hi = 1.5 * self.f0, 0.5 * self.fs
+                ps.append(Parameter(n, v, lo, hi, unit=u))
+        return ps
+
+    def model(self, p: dict) -> np.ndarray:
+        fd, z = p["frequency_hz"], p["damping_ratio"]
+        w = 2 * math.pi * fd / math.sqrt(max(1 - z * z, 1e-12))
+        b = 4.0 * p.get("air_drag_per_mm", 0.0) * w / (3 * math.pi)
+        f = 2.0 * p.get("coulomb_mm_s2", 0.0) / (math.pi * w)
+        A = decay_envelope(self.t, p["amplitude_mm"], z * w, b, f)
+        y = p["offset_mm"] + A * np.cos(2 * math.pi * fd * self.t + p["phase_rad"])
+        if "mode2_ratio" in p:
+            w2 = 2 * math.pi * p["mode2_hz"]
+            y = y + p["mode2_ratio"] * p["amplitude_mm"] * np.exp(-p["mode2_zeta"] * w2 * self.t) \
+                * np.cos(w2 * self.t + p["mode2_phase"])
+        return y
+
+    def _start(self, ps, effects, start):
+        vals = {p.name: p.value for p in ps}
+        if start is not None:
+            vals.update({k: v for k, v in start.params.items() if k in vals})
+        else:
+            vals.update(self._phase_start(vals))
+        if "second_mode" in effects and (start is None or "mode2_hz" not in start.params):
+            vals.update(self._mode2_start(vals))
+        return [dataclasses_replace(p, value=p.clipped(vals[p.name])) for p in ps]
+
+    def _phase_start(self, vals):
+        w = 2 * math.pi * self.f0
+        e = np.exp(-self.z0 * w * self.t)
+        M = np.stack([e * np.cos(w * self.t), e * np.sin(w * self.t), np.ones_like(self.t)], 1)
+        a, b, c = np.linalg.lstsq(M, self.x, rcond=None)[0]
+        return {"amplitude_mm": float(math.hypot(a, b)), "phase_rad": float(math.atan2(-b, a)),
+                "offset_mm": float(c)}
+
+    def _mode2_start(self, vals):
+        r = self.x - self.model(vals)
+        f2 = self.mode2_hz
+        if f2 is None:
+            spec = np.abs(np.fft.rfft(r * np.hanning(r.size)))
+            fr = np.fft.rfftfreq(r.size, 1.0 / self.fs)
+            sel = fr > 1.5 * self.f0
+            f2 = float(fr[sel][np.argmax(spec[sel])]) if sel.any() else 3 * self.f0
+        w2 = 2 * math.pi * f2
+        M = np.stack([np.cos(w2 * self.t), np.sin(w2 * self.t)], 1) * \
+            np.exp(-0.02 * w2 * self.t)[:, None]
+        a, b = np.linalg.lstsq(M, r, rcond=None)[0]
+        return {"mode2_hz": f2, "mode2_ratio": math.hypot(a, b) / max(vals["amplitude_mm"], 1e-12),
+                "mode2_phase": math.atan2(-b, a), "mode2_zeta": 0.02}
+
+    def fit(self, effects=(), start: Trial | None = None) -> Trial:
+        ps = self._start(self._layout(effects), effects, start)
+        names = [p.name for p in ps]
+
+        def resid(xv):
+            return self.model(dict(zip(names, xv))) - self.x
+
+        try:
+            res = least_squares_fit(resid, ps, residual_unit=self.unit, xtol=1e-12, ftol=1e-12,
+                                    max_nfev=400, raise_on_failure=False)
+        except ConvergenceError:
+            raise
+        r = np.asarray(res.residual)
+        vals = {n: res.value(n) for n in names}
+        summ = {"period_s": 1.0 / vals["frequency_hz"], "damping_ratio": vals["damping_ratio"]}
+        summ.update({n: vals[n] for n in names if n not in (
+            "offset_mm", "amplitude_mm", "phase_rad", "frequency_hz", "damping_ratio")})
+        return Trial(float(r @ r), len(res.names), (r,), res, vals, None, tuple(effects), summ)
+
+    def effect_value(self, trial: Trial, name: str) -> dict:
+        pn, null = _DECAY_PARAMS[name][0][0], _DECAY_PARAMS[name][0][1]
+        p = trial.result.params[pn]
+        se = trial.result.budget[pn]["statistical"].stderr
+        out = {"value": p.value, "unit": p.unit, "stderr": se,
+               "z": abs(p.value - null) / se if se > 0 else math.inf,
+               "max_correlation": _max_corr(trial.result, pn)}
+        if name == "second_mode":
+            out["frequency_hz"] = trial.params["mode2_hz"]
+        return out
+
+
+def _max_corr(result, pname, exclude=("E", "frequency_hz", "damping_ratio")) -> float:
+    """Largest |statistical correlation| of ``pname`` with another varied nuisance or
+    effect parameter (the main parameters in ``exclude`` may correlate: that is
+    what the effect corrects)."""
+    cov = result.statistical_covariance
+    if cov is None or pname not in result.names:
+        return 0.0
+    d = np.sqrt(np.clip(np.diag(cov), 1e-300, None))
+    c = np.abs(cov / np.outer(d, d))
+    i = result.names.index(pname)
+    keep = [j for j, n in enumerate(result.names) if j != i and n not in exclude]
+    return float(np.nanmax(c[i, keep])) if keep else 0.0
+
+
+def dataclasses_replace(p, **kw):
+    import dataclasses
+    return dataclasses.replace(p, **kw)
+
+
+# ------------------------------------------------------------------ gravity prestress
+@dataclass(frozen=True)
+class PrestressCheck:
+    """Bending-only vs prestressed prediction of a hanging strip's first period.
+
+    periods in s; errors relative to the measurement; ``gamma`` is the fitted
+    share of the geometric (gravity) stiffness, 1 = full self-weight
+    prestress, with its stderr from the period's; ``delta_bic`` compares the
+    two models on the measured period with its stderr.
+    """
+
+    measured_period_s: float
+    bending_only_period_s: float
+    prestressed_period_s: float
+    error_before: float
+    error_after: float
+    gamma: float
+    gamma_stderr: float
+    delta_bic: float
+    material_share: float
+    extra: dict = field(default_factory=dict)
+
+
+def prestress_check(spec, E: float, measured_period_s: float, period_stderr_s: float,
+                    model=None) -> PrestressCheck:
+    """The ``gravity_prestress`` effect for a bending-only baseline (uses :mod:`matcal.solid`).
+
+    The prestressed first mode has ``w^2 = w_mat^2 + w_geo^2`` (Rayleigh
+    quotient split by the modal ``material_share``); the extension fits the
+    geometric part's factor ``gamma`` to the measured period:
+    ``gamma = (w_meas^2 - w_mat^2) / w_geo^2``.
+    """
+    from ..solid import StripModel, modal_analysis
+    m = model or StripModel.from_specimen(spec)
+    bend = modal_analysis(m, E, n_modes=1, prestress=False)
+    pre = modal_analysis(m, E, n_modes=1, prestress=True)
+    Tb, Tp = 1.0 / bend.frequencies_hz[0], 1.0 / pre.frequencies_hz[0]
+    share = float(pre.material_share[0])
+    w2 = (2 * math.pi / Tp) ** 2
+    wm2, wg2 = share * w2, (1 - share) * w2
+    wmeas2 = (2 * math.pi / measured_period_s) ** 2
+    gamma = (wmeas2 - wm2) / wg2
+    gamma_se = 2 * wmeas2 * period_stderr_s / measured_period_s / wg2
+    chi_b = ((Tb - measured_period_s) / period_stderr_s) ** 2
+    chi_p = ((Tp - measured_period_s) / period_stderr_s) ** 2
+    return PrestressCheck(measured_period_s, Tb, Tp, Tb / measured_period_s - 1,
+                          Tp / measured_period_s - 1, float(gamma), float(gamma_se),
+                          float(chi_p - chi_b), share)

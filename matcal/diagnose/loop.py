@@ -1,0 +1,197 @@
+"""fit -> residual -> extend -> refit: the greedy effect search.
+
+Algorithm (:func:`run_loop`)::
+
+    current = problem.fit(())                      # the plain model
+    repeat up to max_effects times:
+        for each candidate effect not yet chosen:
+            trial = problem.fit(chosen + [effect], start=current)
+            n_eff = sum over residual pieces of n (1 - rho1) / (1 + rho1)
+            dBIC  = n_eff ln(rss_trial / rss_current) + dk ln(n_eff)
+            z     = |effect parameter - null| / stderr
+        take the candidate with the lowest dBIC if dBIC < threshold, z > z_min
+        and its parameter is separable (|correlation| < 0.98 with every other)
+        current = its trial
+    structure = assess_structure(current residual)  # runs + Ljung-Box vs noise floor
+
+``n_eff`` counts the residual with the effective number of independent
+points (lag-1 autocorrelation of the *extended* model's residual): when an
+effect explains the structure its residual is white and ``n_eff = n``; when
+it only chases correlated noise ``n_eff`` stays small and so does its
+``dBIC``. The threshold ``-10`` is "very strong" evidence on the Kass-Raftery
+scale.
+"""
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+
+from ..errors import MatcalError
+from .stats import Structure, assess_structure, effective_n
+
+__all__ = ["EffectFound", "Diagnosis", "run_loop", "DBIC_THRESHOLD", "Z_MIN", "MAX_EFFECTS"]
+
+log = logging.getLogger(__name__)
+
+DBIC_THRESHOLD = -10.0
+Z_MIN = 3.0
+MAX_EFFECTS = 3
+#: an effect whose parameter correlates more than this with another is not separable.
+MAX_CORRELATION = 0.98
+
+
+@dataclass(frozen=True)
+class EffectFound:
+    """An effect the diagnosis added: value in ``unit`` with stderr, and its delta BIC.
+
+    ``extra["confidence"]`` is ``"high"`` when the final residual is at the
+    noise floor without structure, ``"low"`` when structure remains (then the
+    model is still wrong and the BIC evidence for the effect is not reliable).
+    """
+
+    name: str
+    value: float
+    unit: str
+    stderr: float
+    delta_bic: float
+    extra: dict = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        d = {"name": self.name, "value": float(self.value), "unit": self.unit,
+             "stderr": _finite(self.stderr), "delta_bic": float(self.delta_bic)}
+        d.update({k: _finite(v) if isinstance(v, float) else v for k, v in self.extra.items()})
+        return d
+
+
+@dataclass(frozen=True)
+class Diagnosis:
+    """Outcome of the loop; :meth:`to_record` is the record's ``diagnosis`` block.
+
+    Attributes
+    ----------
+    effects : tuple of EffectFound (in the order they were added)
+    before, after : Trial
+        Plain fit and final fit.
+    structure_before, structure_after : Structure
+    unexplained_structure : bool
+        What is left still exceeds the noise floor with structure.
+    trials : tuple of dict
+        Every candidate tried: round, name, delta_bic, z, accepted.
+    kind : "sag" or "decay"
+    """
+
+    effects: tuple
+    before: object
+    after: object
+    structure_before: Structure
+    structure_after: Structure
+    unexplained_structure: bool
+    trials: tuple
+    kind: str
+    unit: str = "mm"
+
+    def _block(self, trial) -> dict:
+        return {f"residual_rms_{self.unit}": trial.rms,
+                "parameters": {k: float(v) for k, v in trial.summary.items()}}
+
+    def to_record(self) -> dict:
+        """``{effects, before, after, unexplained_structure, ...}`` (contract keys + extras)."""
+        return {"effects": [e.to_dict() for e in self.effects],
+                "before": self._block(self.before), "after": self._block(self.after),
+                "unexplained_structure": bool(self.unexplained_structure),
+                "noise_floor_" + self.unit: _finite(self.structure_after.noise_floor),
+                "structure": {"before": self.structure_before.to_dict(),
+                              "after": self.structure_after.to_dict()},
+                "tried": list(self.trials), "summary": self.summary()}
+
+    def summary(self) -> str:
+        """Plain words: what was found and how sure we are."""
+        u = self.unit
+        words = []
+        if self.effects:
+            for e in self.effects:
+                words.append(f"{e.name} = {e.value:.4g} ± {e.stderr:.2g} {e.unit} "
+                             f"(BIC lower by {-e.delta_bic:.0f}, "
+                             f"{e.extra.get('confidence', 'high')} confidence)")
+            words = ["found " + "; ".join(words) + "."]
+            words.append(f"Residual RMS {self.before.rms:.3g} -> {self.after.rms:.3g} {u} "
+                         f"(noise floor {self.structure_after.noise_floor:.3g} {u}).")
+        else:
+            words.append(f"No effect of the vocabulary improves the fit significantly "
+                         f"(residual RMS {self.before.rms:.3g} {u}, noise floor "
+                         f"{self.structure_before.noise_floor:.3g} {u}).")
+        if self.unexplained_structure:
+            words.append("The remaining residual still has structure above the noise floor: "
+                         "the model lacks something outside the vocabulary.")
+        else:
+            words.append("What remains is consistent with measurement noise.")
+        return " ".join(words)
+
+
+def _finite(v):
+    return float(v) if v is not None and math.isfinite(v) else None
+
+
+def _structure(trial) -> Structure:
+    import numpy as np
+    r = np.concatenate(trial.segments)
+    return assess_structure(r, segments=[len(s) for s in trial.segments])
+
+
+def run_loop(problem, candidates=None, *, max_effects: int = MAX_EFFECTS,
+             threshold: float = DBIC_THRESHOLD, z_min: float = Z_MIN, declared=()) -> Diagnosis:
+    """Greedy effect search on ``problem`` (see module doc).
+
+    Parameters
+    ----------
+    problem : SagDiagnosis or DecayDiagnosis
+    candidates : sequence of str, optional
+        Default: ``problem.candidates()`` (effects the data can show).
+    declared : sequence of str
+        Effects already in the model (not searched, kept in every fit).
+    """
+    cands = [c for c in (candidates or problem.candidates()) if c not in declared]
+    base = problem.fit(tuple(declared))
+    current, chosen, found, trials = base, list(declared), [], []
+    for rnd in range(max_effects):
+        best = None
+        for name in cands:
+            if name in chosen:
+                continue
+            try:
+                t = problem.fit(tuple(chosen) + (name,), start=current)
+            except MatcalError as exc:
+                trials.append({"round": rnd + 1, "name": name, "error": str(exc)})
+                continue
+            n_eff = sum(effective_n(s) for s in t.segments)
+            dk = t.k - current.k
+            dbic = n_eff * math.log(max(t.rss, 1e-300) / current.rss) + dk * math.log(n_eff)
+            ev = problem.effect_value(t, name)
+            mc = ev.get("max_correlation", 0.0)
+            ok = dbic < threshold and ev["z"] > z_min and mc < MAX_CORRELATION
+            trials.append({"round": rnd + 1, "name": name, "delta_bic": float(dbic),
+                           "z": _finite(ev["z"]), "max_correlation": float(mc), "rms": t.rms,
+                           "accepted": False})
+            log.info("diagnosis round %d: %s dBIC %.1f z %.1f", rnd + 1, name, dbic, ev["z"])
+            if ok and (best is None or dbic < best[0]):
+                best = (dbic, name, t, len(trials) - 1)
+        if best is None:
+            break
+        dbic, name, t, i = best
+        trials[i]["accepted"] = True
+        chosen.append(name)
+        current = t
+        found.append(name)
+    effects = []
+    for name in found:
+        ev = problem.effect_value(current, name)
+        dbic = next(tr["delta_bic"] for tr in trials if tr["name"] == name and tr.get("accepted"))
+        extra = {k: v for k, v in ev.items()
+                 if k not in ("value", "unit", "stderr", "z", "max_correlation")}
+        extra["z"] = _finite(ev["z"])
+        extra["confidence"] = "low" if _structure(current).structured else "high"
+        effects.append(EffectFound(name, ev["value"], ev["unit"], ev["stderr"], dbic, extra))
+    sb, sa = _structure(base), _structure(current)
+    return Diagnosis(tuple(effects), base, current, sb, sa, sa.structured, tuple(trials),
+                     problem.kind, problem.unit)

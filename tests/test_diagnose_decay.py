@@ -1,0 +1,84 @@
+"""diagnose on decay traces: drag, dry friction, a second mode; clean traces stay clean.
+
+Truth: the modal equation q'' + 2 zeta w q' + w^2 q + c_d |q'| q' + mu sign(q') = 0
+(plus an independent damped second mode) integrated with scipy's LSODA --
+not the cycle-averaged envelope the diagnosis fits -- sampled at 60 fps
+with 0.05 mm noise; Mold Star 95 mm numbers (f = 2.4 Hz, zeta = 0.0138,
+11.5 mm release).
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from matcal.diagnose import diagnose, diagnose_decay, prestress_check
+
+ZETA, F1, NOISE = 0.0138, 2.4, 0.05
+
+
+def decay_trace(cd=0.0, mu=0.0, r2=0.0, f2=9.4, z2=0.02, A0=11.5, dur=8.0, fps=60.0,
+                noise=NOISE, seed=0):
+    w, w2 = 2 * np.pi * F1, 2 * np.pi * f2
+
+    def rhs(t, y):
+        q, v, q2, v2 = y
+        return [v, -2 * ZETA * w * v - w * w * q - cd * abs(v) * v - mu * np.tanh(v / 1e-3),
+                v2, -2 * z2 * w2 * v2 - w2 * w2 * q2]
+    t = np.arange(0, dur, 1 / fps)
+    sol = solve_ivp(rhs, (0, dur), [A0, 0, r2 * A0, 0], t_eval=t, rtol=1e-9, atol=1e-9,
+                    method="LSODA")
+    return t, sol.y[0] + sol.y[2] + np.random.default_rng(seed).normal(0, noise, t.size)
+
+
+@pytest.mark.parametrize("effect,kw,truth", [
+    ("air_drag", {"cd": 0.004}, 0.004),
+    ("coulomb_friction", {"mu": 15.0}, 15.0),
+    ("second_mode", {"r2": 0.05}, 0.05),
+])
+def test_undeclared_decay_effect(effect, kw, truth):
+    t, x = decay_trace(**kw, seed=4)
+    d = diagnose_decay(t, x)
+    assert [e.name for e in d.effects] == [effect], d.trials
+    e = d.effects[0]
+    assert e.value == pytest.approx(truth, rel=0.1)
+    assert e.delta_bic < -10
+    assert d.before.rms > 1.5 * NOISE
+    assert d.after.rms < 1.1 * NOISE
+    assert d.structure_after.noise_floor == pytest.approx(NOISE, rel=0.2)
+    assert d.after.summary["damping_ratio"] == pytest.approx(ZETA, rel=0.03)
+    assert d.after.summary["period_s"] == pytest.approx(1 / F1, rel=1e-3)
+    if effect != "second_mode":     # amplitude-dependent damping biases the naive zeta
+        assert abs(d.before.summary["damping_ratio"] / ZETA - 1) > 0.2
+    assert not d.unexplained_structure
+
+
+def test_clean_decay_claims_nothing():
+    t, x = decay_trace(seed=9)
+    d = diagnose((t, x))
+    assert d.effects == ()
+    assert not d.unexplained_structure
+    assert d.after.summary["damping_ratio"] == pytest.approx(ZETA, rel=0.03)
+
+
+def test_amplitude_effects_need_amplitude_variation():
+    """A short record with hardly any decay cannot show drag or friction: not tried."""
+    t, x = decay_trace(cd=0.001, dur=0.6, seed=1)
+    from matcal.diagnose import DecayDiagnosis
+    cands = DecayDiagnosis(t, x, f0_hz=F1, zeta0=ZETA).candidates()
+    assert "air_drag" not in cands and "coulomb_friction" not in cands
+    # and at 6 fps a 9.4 Hz second mode is not resolved
+    t6, x6 = decay_trace(r2=0.05, fps=6.0, dur=20.0)
+    assert "second_mode" not in DecayDiagnosis(t6, x6, f0_hz=F1, zeta0=ZETA).candidates()
+
+
+def test_gravity_prestress_explains_thesis_period():
+    """Bending-only E = 1 MPa misses the measured 0.425 s of the 95 mm strip; prestress fixes it."""
+    from matcal.specimen import load_specimen
+    from conftest import SPECIMENS
+    spec = load_specimen(SPECIMENS / "moldstar30_decay95.toml")
+    c = prestress_check(spec, 1.0e6, 0.425, 0.425 * 0.002)
+    assert abs(c.error_before) > 0.5           # bending-only: far off
+    assert abs(c.error_after) < 0.05           # with self-weight prestress: close
+    assert c.delta_bic < -10
+    assert 0.8 < c.gamma < 1.2
