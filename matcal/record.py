@@ -48,7 +48,8 @@ from .specimen import Specimen
 __all__ = [
     "SCHEMA", "EFFECT_NAMES", "DAMPING_MODELS", "PARAMETER_UNITS", "SERIES_KEYS",
     "build_record", "validate_record", "write_record", "load_record",
-    "record_to_json", "sha256_file", "parameters_from_fit", "fit_from_fit", "camera_block", "downsample_series",
+    "record_to_json", "sha256_file", "parameters_from_fit", "fit_from_fit",
+    "decay_series", "sag_series", "camera_block", "downsample_series",
     "RecordMaterial", "material_from_record",
 ]
 
@@ -220,6 +221,52 @@ def fit_from_fit(result) -> dict:
            "warnings": [str(w) for w in result.warnings]}
     if result.residual_unit != "mm":
         out.update(residual_rms=rms, residual_unit=result.residual_unit)
+    return out
+
+
+def decay_series(analysis, before=None) -> dict:
+    """Report series of a decay from a :class:`matcal.fit.trace.DecayAnalysis`.
+
+    Parameters
+    ----------
+    analysis : DecayAnalysis-like
+        ``t_s``, ``signal``, ``fitted``, ``unit``, ``x0``, ``damping_ratio``,
+        ``omega_rad_s``, ``offset``, ``log_decrement``, ``log_decrement_amplitude``.
+    before : (nt,) array_like, optional
+        Fitted signal before the diagnosis, at ``analysis.t_s``.
+    """
+    out = {"t_s": analysis.t_s, "trace": analysis.signal, "trace_fit": analysis.fitted,
+           "trace_unit": analysis.unit,
+           "envelope": {"x0": float(analysis.x0), "zeta": float(analysis.damping_ratio),
+                        "omega_rad_s": float(analysis.omega_rad_s),
+                        "t0_s": float(analysis.t_s[0]), "offset": float(analysis.offset)},
+           "cycle_amplitude": analysis.log_decrement_amplitude,
+           "log_decrement": analysis.log_decrement}
+    if before is not None:
+        out["before_trace_fit"] = before
+    return out
+
+
+def sag_series(fit, measured_centerline_mm, before=None, noise_mm=None, frame: int = 0) -> dict:
+    """Report series of a sag fit from a :class:`matcal.fit.modulus.SagFit`.
+
+    Parameters
+    ----------
+    fit, before : SagFit-like
+        ``s_mm``, ``residuals``, ``curves`` (per measurement); ``before`` is
+        the fit without the diagnosis effects.
+    measured_centerline_mm : (n, 2) array_like, mm
+        The measured points of measurement ``frame``.
+    noise_mm : float, optional
+        Noise floor (1 sigma), mm.
+    """
+    out = {"s_mm": fit.s_mm[frame], "measured_centerline_mm": measured_centerline_mm,
+           "model_centerline_mm": fit.curves[frame], "residual_mm": fit.residuals[frame]}
+    if before is not None:
+        out["before_model_centerline_mm"] = before.curves[frame]
+        out["before_residual_mm"] = before.residuals[frame]
+    if noise_mm is not None:
+        out["noise_mm"] = float(noise_mm)
     return out
 
 

@@ -231,7 +231,7 @@ def test_report_from_a_real_sag_fit(tmp_path):
     """fit_modulus (rod model) on an elastica with 2.1 % parallax -> record -> report."""
     modulus = pytest.importorskip("matcal.fit.modulus")
     from matcal.fit.geometry import elastica_sag
-    from matcal.record import build_record, load_record, write_record
+    from matcal.record import build_record, load_record, sag_series, write_record
     from conftest import make_specimen
     spec = make_specimen("sag")
     truth = elastica_sag(spec, 1.0e6, n=121)
@@ -248,11 +248,7 @@ def test_report_from_a_real_sag_fit(tmp_path):
             "unexplained_structure": False}
     rec = build_record(spec, "sag", {"kinematics": "large-deformation", "material": "rod"},
                        res, res, {"scale_mm_per_px": 0.1}, diagnosis=diag, command="test",
-                       series={"s_mm": fixed.s_mm[0], "measured_centerline_mm": xy,
-                               "model_centerline_mm": fixed.curves[0],
-                               "residual_mm": fixed.residuals[0],
-                               "before_model_centerline_mm": naive.curves[0],
-                               "before_residual_mm": naive.residuals[0], "noise_mm": 0.03})
+                       series=sag_series(fixed, xy, before=naive, noise_mm=0.03))
     rec = load_record(write_record(rec, tmp_path / "calibration.json"))
     html = _check_page(write_report(rec, tmp_path / "report"))
     E = rec["parameters"]["E"]
@@ -262,3 +258,37 @@ def test_report_from_a_real_sag_fit(tmp_path):
     assert {"thickness", "statistical"} <= set(E["budget"])
     assert (tmp_path / "report" / "diagnosis.png").exists()
     assert f"{100 * E['budget']['thickness']['share']:.1f} %" in html
+
+
+def test_report_from_a_real_decay_analysis(tmp_path):
+    """analyse_trace on a damped sinusoid -> decay_series -> record -> report."""
+    trace = pytest.importorskip("matcal.fit.trace")
+    from matcal.record import build_record, decay_series
+    rng = np.random.default_rng(5)
+    t = np.arange(600) / 60.0
+    w = 2 * np.pi * 2.35
+    x = 11.0 * np.exp(-0.014 * w * t) * np.cos(w * np.sqrt(1 - 0.014 ** 2) * t) + 0.4
+    an = trace.analyse_trace(t, x + rng.normal(0, 0.03, t.size), unit="mm")
+    meas = an.to_record()
+    meas["scale_mm_per_px"] = 0.1
+    rec = build_record(None, "decay", {}, {}, {"residual_rms_mm": an.residual_rms,
+                                              "n_points": int(an.t_s.size)},
+                       meas, command="test", series=decay_series(an))
+    env = rec["series"]["envelope"]
+    tt = np.asarray(rec["series"]["t_s"])
+    # the report's envelope convention is the analysis' own
+    np.testing.assert_allclose(envelope_curve(tt, env), an.envelope(tt), rtol=1e-6)
+    assert env["zeta"] == pytest.approx(0.014, rel=0.03) and env["offset"] == pytest.approx(0.4, abs=0.01)
+    html = _check_page(write_report(rec, tmp_path))
+    assert "Period T = " in html and {p.stem for p in tmp_path.glob("*.png")} == {
+        "decay", "log_decrement", "backbone"}
+    if meas.get("amplitude_dependent") is False:
+        assert "No significant amplitude dependence" in html
+
+
+def test_amplitude_dependence_sentence():
+    rec = measurement_only_record()
+    rec["measurement"].update(amplitude_dependent=True,
+                              amplitude_dependence={"relative_change": 1.29, "p_value": 1e-20})
+    text = " ".join(summary_lines(rec))
+    assert "The damping is amplitude-dependent: ζ changes by +129 %" in text

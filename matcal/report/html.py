@@ -207,6 +207,9 @@ def _decay_figures(record, s, out):
                      "Measured trace, fitted damped sinusoid and its exponential envelope."))
     bb = record["measurement"].get("backbone")
     amp, dec = _arr(s, "cycle_amplitude"), _arr(s, "log_decrement")
+    ld = record["measurement"].get("log_decrement")
+    if (amp is None or dec is None) and isinstance(ld, Mapping) and ld.get("delta"):
+        amp, dec = np.asarray(ld["amplitude"], float), np.asarray(ld["delta"], float)
     if (amp is None or dec is None) and bb:
         z = np.asarray(bb["damping_ratio"], float)
         amp, dec = np.asarray(bb["amplitude"], float), 2 * np.pi * z / np.sqrt(1 - z * z)
@@ -415,14 +418,24 @@ def summary_lines(rec: Mapping) -> list:
 def _measurement_lines(rec):
     m, f, out = rec["measurement"], rec["fit"], []
     if m.get("period_s"):
-        z = m.get("damping_ratio")
-        out.append(f"Period T = {m['period_s']:.5g} s (frequency {1 / m['period_s']:.5g} Hz)"
-                   + (f", damping ratio ζ = {z:.4g}." if z is not None else "."))
+        z, sz, st = m.get("damping_ratio"), m.get("damping_ratio_stderr"), m.get("period_stderr_s")
+        T = (format_value(m["period_s"], st, "s") if st else f"{m['period_s']:.5g} s")
+        zt = format_value(z, sz, "") if (z is not None and sz) else (f"{z:.4g}" if z is not None else None)
+        out.append(f"Period T = {T} (frequency {1 / m['period_s']:.5g} Hz)"
+                   + (f", damping ratio ζ = {zt}." if zt is not None else "."))
     bb = m.get("backbone")
     if bb and len(bb["amplitude"]) >= 2:
         a, z = np.asarray(bb["amplitude"], float), np.asarray(bb["damping_ratio"], float)
         out.append(f"Cycle by cycle, over amplitudes {np.nanmin(a):.3g}–{np.nanmax(a):.3g}, the damping "
                    f"ratio ranges {np.nanmin(z):.4g}–{np.nanmax(z):.4g} (see the backbone).")
+    dep = m.get("amplitude_dependence")
+    if m.get("amplitude_dependent") is True and isinstance(dep, Mapping):
+        out.append(f"The damping is amplitude-dependent: ζ changes by "
+                   f"{100 * dep.get('relative_change', float('nan')):+.0f} % over the amplitude range "
+                   f"(p = {dep.get('p_value', float('nan')):.2g}); a single ζ does not describe "
+                   "this decay — see the backbone.")
+    elif m.get("amplitude_dependent") is False:
+        out.append("No significant amplitude dependence of the damping was found.")
     if f.get("residual_rms_mm") is not None:
         noise = f.get("noise_mm")
         out.append(f"The model follows the measurement to {f['residual_rms_mm']:.3g} mm RMS"

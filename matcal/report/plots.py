@@ -252,7 +252,7 @@ def plot_decay(t_s, trace, path, fit=None, envelope: Mapping | None = None, unit
                           gridspec_kw={"height_ratios": (1.3, 1.0)})
         top, bot = ax[0, 0], ax[1, 0]
         top.plot(t, x, ".", ms=2.2, color=COLORS["measured"], label="measured")
-        if fit is not None:
+        if fit is not None and _resolved(t, envelope):
             top.plot(t, np.asarray(fit, float), "-", lw=1.0, color=COLORS["model"],
                      label="fitted damped sinusoid")
         if e is not None:
@@ -260,7 +260,7 @@ def plot_decay(t_s, trace, path, fit=None, envelope: Mapping | None = None, unit
                      label=f"envelope, ζ = {float(envelope['zeta']):.4g}")
             top.plot(t, off - e, "-", lw=1.6, color=COLORS["envelope"])
         what = "tip displacement" if unit in ("mm", "m", "um", "µm", "px") else "signal"
-        top.set(ylabel=f"{what} ({unit})", title=title if envelope or fit is not None else "Free decay")
+        top.set(ylabel=_label(what, unit), title=title if envelope or fit is not None else "Free decay")
         top.legend(loc="upper right")
         _log_peaks(bot, t, x - off, e, unit)
         return _save(fig, path)
@@ -283,7 +283,19 @@ def _log_peaks(ax, t, x, e, unit):
         narrow = hi / lo < 30 if lo > 0 else False
         ax.yaxis.set_minor_formatter(FormatStrFormatter("%g") if narrow else NullFormatter())
         ax.yaxis.set_major_formatter(FormatStrFormatter("%g"))
-    ax.set(xlabel="time (s)", ylabel=f"peak amplitude ({unit})")
+    ax.set(xlabel="time (s)", ylabel=_label("peak amplitude", unit))
+
+
+def _label(what: str, unit: str) -> str:
+    return f"{what} ({unit})" if unit else what
+
+
+def _resolved(t, envelope, min_points_per_cycle: float = 8.0) -> bool:
+    """Whether the stored samples resolve each cycle well enough to draw a curve through."""
+    if not envelope or len(t) < 2:
+        return True
+    cycles = float(envelope["omega_rad_s"]) / (2 * np.pi) * (t[-1] - t[0])
+    return cycles <= 0 or len(t) / cycles >= min_points_per_cycle
 
 
 def plot_log_decrement(amplitude, log_decrement, path, unit: str = "mm",
@@ -298,7 +310,7 @@ def plot_log_decrement(amplitude, log_decrement, path, unit: str = "mm",
         fig, ax = _figure(5.6, 3.2)
         ax = ax[0, 0]
         ax.plot(a, d, *_marker_style(len(a)), color=COLORS["model"])
-        ax.set(xlabel=f"amplitude ({unit})", ylabel="log decrement δ", title=title)
+        ax.set(xlabel=_label("amplitude", unit), ylabel="log decrement δ", title=title)
         return _save(fig, path)
 
 
@@ -316,11 +328,11 @@ def plot_backbone(amplitude, frequency_hz, damping_ratio, path, unit: str = "mm"
         style = _marker_style(len(a))
         ax[0, 0].plot(a, np.asarray(frequency_hz, float), *style, ms=3.5, lw=1.0,
                       color=COLORS["model"])
-        ax[0, 0].set(xlabel=f"amplitude ({unit})", ylabel="frequency (Hz)")
+        ax[0, 0].set(xlabel=_label("amplitude", unit), ylabel="frequency (Hz)")
         ax[0, 0].ticklabel_format(axis="y", useOffset=False)
         ax[0, 1].plot(a, np.asarray(damping_ratio, float), *style, ms=3.5, lw=1.0,
                       color=COLORS["envelope"])
-        ax[0, 1].set(xlabel=f"amplitude ({unit})", ylabel="damping ratio ζ")
+        ax[0, 1].set(xlabel=_label("amplitude", unit), ylabel="damping ratio ζ")
         fig.suptitle(title)
         return _save(fig, path)
 
