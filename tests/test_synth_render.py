@@ -102,8 +102,9 @@ def test_strip_band_width_equals_thickness_over_scale(tmp_path, tilt_deg, tol_px
     """
     spec = make_specimen("sag")
     opts = RenderOptions.clean(clamp_bgr=(226.0, 232.0, 236.0))
+    cam = default_camera(spec, width_px=800, height_px=450)
     tr = render_sag(spec, _straight(spec.geometry.free_length_mm), tmp_path / "s.png",
-                    options=opts, effects={"gravity_tilt": tilt_deg})
+                    camera=cam, options=opts, effects={"gravity_tilt": tilt_deg})
     img = cv2.imread(str(tmp_path / "s.png"))
     paper = render_paper(tr.camera, 1.0, opts)
     a = _coverage(img, paper, (170.0, 90.0, 30.0))
@@ -127,14 +128,16 @@ def test_parallax_scales_strip_lengths_by_factor(tmp_path):
     opts = RenderOptions.clean(clamp_bgr=(226.0, 232.0, 236.0))
     c = _drooping(spec.geometry.free_length_mm)
     cam = default_camera(spec)          # then aim off-centre: a long lever arm
-    cam = SynthCamera.from_scale(0.25, look_at_mm=np.add(cam.look_at_mm, (-45.0, 30.0)))
+    cam = SynthCamera.from_scale(0.32, width_px=960, height_px=540,
+                                 look_at_mm=np.add(cam.look_at_mm, (-95.0, 10.0)))
+    paper = render_paper(cam, 1.0, opts)
     pp = np.array([(cam.width_px - 1) / 2, (cam.height_px - 1) / 2])
     yy, xx = np.mgrid[0:cam.height_px, 0:cam.width_px]
     area, arm = {}, {}
     for f in (1.0, 1.04):
         out = tmp_path / f"p{f}.png"
         tr = render_sag(spec, c, out, camera=cam, effects={"parallax": f}, options=opts)
-        a = _coverage(cv2.imread(str(out)), render_paper(cam, 1.0, opts), (170.0, 90.0, 30.0))
+        a = _coverage(cv2.imread(str(out)), paper, (170.0, 90.0, 30.0))
         area[f] = a.sum()
         arm[f] = np.hypot(*(np.array([(a * xx).sum(), (a * yy).sum()]) / a.sum() - pp))
         assert tr.data["scale"]["parallax_factor"] == pytest.approx(f, rel=1e-12)
@@ -145,7 +148,7 @@ def test_parallax_scales_strip_lengths_by_factor(tmp_path):
 @pytest.mark.parametrize("cam_kw", [dict(), dict(tilt_x_deg=6.0, k1=-0.2)])
 def test_truth_keys_and_pixel_centerline(tmp_path, cam_kw):
     spec = make_specimen("sag")
-    cam = default_camera(spec, **cam_kw)
+    cam = default_camera(spec, width_px=480, height_px=270, **cam_kw)
     tr = render_sag(spec, _drooping(spec.geometry.free_length_mm), tmp_path / "s.jpg",
                     camera=cam, effects=["gravity_tilt=2.0", "parallax=1.02"], seed=3)
     d = json.loads((tmp_path / "s.jpg.truth.json").read_text())
@@ -175,7 +178,8 @@ def test_translucent_strip_is_faint_and_shows_lines(tmp_path):
     spec = make_specimen("sag", material={"name": "Ecoflex 30", "density_kg_m3": 1070.0})
     opts = RenderOptions.clean()
     c = _straight(40.0)
-    tr = render_sag(spec, c, tmp_path / "e.png", options=opts)
+    cam = default_camera(spec, width_px=800, height_px=450)
+    tr = render_sag(spec, c, tmp_path / "e.png", camera=cam, options=opts)
     assert tr.data["strip"]["look"] == "translucent"
     img = cv2.imread(str(tmp_path / "e.png")).astype(float)
     paper = render_paper(tr.camera, 1.0, opts)
