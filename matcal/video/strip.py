@@ -437,34 +437,56 @@ def measure_strip(image, camera, spec, step_mm: float = 0.5, look: str | None = 
     conf = np.clip(con / np.median(con), 0, 1) * np.clip(1 - np.abs(wid / np.median(wid) - 1), 0, 1)
     conf = np.concatenate([[conf[0]], conf, [conf[-1]]])
     xy = _to_lab(camera, c_px, origin, side)
+    s_mm = _arclength(xy)
+    if s_mm[-1] < 0.6 * spec.geometry.free_length_mm:
+        raise MeasurementError(f"strip not found: only {s_mm[-1]:.1f} mm of the "
+                               f"{spec.geometry.free_length_mm:g} mm free length could be followed")
     e_mm = camera.px_to_mm(edges.reshape(-1, 2)).reshape(-1, 2, 2)
     width_mm = np.hypot(*(e_mm[:, 1] - e_mm[:, 0]).T)
-    return StripMeasurement(s_mm=_arclength(xy), centerline_mm=xy, confidence=conf,
+    return StripMeasurement(s_mm=s_mm, centerline_mm=xy, confidence=conf,
                             tip_mm=xy[-1].copy(), edges_px=edges, centerline_px=c_px,
                             tip_px=tip_px, clamp_edge_px=np.array([clamp.p0, clamp.p0 + 10 * clamp.d]),
                             origin_px=origin, width_mm=width_mm, look=lk)
 
 
 def _start_point(E, clamp: Clamp, w_exp):
-    """First station just outside the clamp face, centred on the strip band."""
-    off = 1.0 * w_exp
+    """First station just outside the clamp face, centred on the strip band.
+
+    Candidates are the strongest bands of ``E`` along a line parallel to the
+    face (within the face's extent); each is measured as opaque and as
+    translucent, and the best-contrast one of plausible width wins.
+    """
+    x, y, bw, bh = clamp.box
+    corners = np.array([[x, y], [x + bw, y], [x, y + bh], [x + bw, y + bh]], float)
+    along = (corners - clamp.p0) @ clamp.d
+    span = np.arange(along.min(), along.max(), 0.5)
+    pts = clamp.p0 + 1.0 * w_exp * clamp.normal + span[:, None] * clamp.d
     h, w = E.shape
-    # scan along the face line (offset outwards) for the band
-    span = np.arange(-2000, 2000, 0.5)
-    pts = clamp.p0 + off * clamp.normal + span[:, None] * clamp.d
     inside = (pts[:, 0] > 1) & (pts[:, 0] < w - 2) & (pts[:, 1] > 1) & (pts[:, 1] < h - 2)
-    span, pts = span[inside], pts[inside]
-    v = _sample(E, pts)
-    k = int(np.ones(int(max(w_exp * 2, 3))) .size)
-    sm = np.convolve(np.nan_to_num(v), np.ones(k) / k, mode="same")
-    j = int(np.argmax(sm))
-    p = pts[j]
-    st = _measure_at(E, p, clamp.normal, w_exp, "opaque")
-    st2 = _measure_at(E, p, clamp.normal, w_exp, "translucent")
-    for s in (st, st2):
-        if s is not None and 0.5 < s.width / w_exp < 1.8:
-            return s.c, clamp.normal
-    raise MeasurementError("strip not found at the clamp edge")
+    pts = pts[inside]
+    if len(pts) < 4:
+        raise MeasurementError("strip not found at the clamp edge")
+    v = np.nan_to_num(_sample(E, pts))
+    k = max(int(2 * w_exp), 3)
+    sm = np.convolve(v, np.ones(k) / k, mode="same")
+    best, cand = None, []
+    for j in np.argsort(sm)[::-1]:
+        if len(cand) >= 8:
+            break
+        if all(abs(j - c) > k for c in cand):
+            cand.append(j)
+    for j in cand:
+        for look in ("opaque", "translucent"):
+            st = _measure_at(E, pts[j], clamp.normal, w_exp, look)
+            if st is None or not (0.6 < st.width / w_exp < 1.4):
+                continue
+            st = _measure_at(E, st.c, clamp.normal, w_exp, look) or st
+            score = st.contrast * (1 - abs(st.width / w_exp - 0.95))
+            if best is None or score > best[0]:
+                best = (score, st.c)
+    if best is None:
+        raise MeasurementError("strip not found at the clamp edge")
+    return best[1], clamp.normal
 
 
 def _smooth(pts, window: int = 9):
