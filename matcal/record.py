@@ -132,8 +132,10 @@ def build_record(specimen: Specimen | Mapping | Iterable | None, test: str, mode
     measurement : dict
         ``scale_mm_per_px``, ``period_s``, ``damping_ratio`` (missing -> None),
         optional ``backbone`` ``{"amplitude", "frequency_hz", "damping_ratio"}``.
-    diagnosis : dict or None
-        The contract's diagnosis block.
+    diagnosis : dict, Diagnosis or None
+        The contract's diagnosis block, or an object with ``to_record()``
+        (:class:`matcal.diagnose.Diagnosis`). ``before``/``after`` without
+        ``residual_rms_mm`` (a residual not in mm) get it as null.
     inputs : iterable of path
         Files the record was made from; their sha256 is computed here.
     command : str
@@ -151,7 +153,9 @@ def build_record(specimen: Specimen | Mapping | Iterable | None, test: str, mode
         JSON-ready (plain Python types), already validated.
     """
     specs = _specimen_dicts(specimen)
-    diag = None if diagnosis is None else _plain(diagnosis)
+    if hasattr(diagnosis, "to_record"):
+        diagnosis = diagnosis.to_record()
+    diag = None if diagnosis is None else _diagnosis_block(diagnosis)
     if hasattr(parameters, "to_record_parameters"):
         parameters = parameters_from_fit(parameters)
     if hasattr(fit, "to_record_parameters"):
@@ -620,7 +624,7 @@ class _Checker:
             ps = self.table(self.need(b, "parameters", f"diagnosis.{side}"),
                             f"diagnosis.{side}.parameters")
             for name, v in ps.items():
-                self.number(v, f"diagnosis.{side}.parameters.{name}")
+                self.number(v, f"diagnosis.{side}.parameters.{name}", nullable=True)
         u = self.need(g, "unexplained_structure", "diagnosis")
         if not isinstance(u, bool):
             self.fail("diagnosis.unexplained_structure", "must be true or false")
@@ -748,6 +752,24 @@ def _parameter_block(name, p) -> dict:
             and isinstance(out.get("value"), numbers.Real):
         out["ci95"] = [out["value"] - 1.96 * out["stderr"], out["value"] + 1.96 * out["stderr"]]
     return out
+
+
+def _diagnosis_block(diagnosis: Mapping) -> dict:
+    """Plain copy; before/after get ``residual_rms_mm`` (null when the residual is not in mm).
+
+    Non-finite before/after parameter values become null.
+    """
+    d = _plain(dict(diagnosis))
+    for side in ("before", "after"):
+        b = d.get(side)
+        if isinstance(b, dict):
+            b.setdefault("residual_rms_mm", None)
+            b["residual_rms_mm"] = _finite_or_none(b["residual_rms_mm"]) \
+                if isinstance(b["residual_rms_mm"], numbers.Real) else b["residual_rms_mm"]
+            if isinstance(b.get("parameters"), dict):
+                b["parameters"] = {k: (_finite_or_none(v) if isinstance(v, float) else v)
+                                   for k, v in b["parameters"].items()}
+    return d
 
 
 def _measurement_block(measurement: Mapping) -> dict:

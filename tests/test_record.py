@@ -367,3 +367,18 @@ def test_downsample_keeps_envelope_of_fast_oscillation():
     rows = np.linspace(0, x.size - 1, 1500).round().astype(int)
     stride_max = np.array([x[rows][win[rows] == w].max() for w in np.unique(wins)])
     assert np.median(stride_max / true_max) < 0.98 and np.min(stride_max / true_max) < 0.95
+
+
+def test_diagnosis_in_other_units_gets_null_mm():
+    from matcal.report.html import diagnosis_sentence
+    diag = {"effects": [{"name": "air_drag", "value": 0.02, "unit": "1/(m/s^2)", "stderr": None,
+                         "delta_bic": -40.0}],
+            "before": {"residual_rms_m/s^2": 0.5, "parameters": {"damping_ratio": float("nan")}},
+            "after": {"residual_rms_m/s^2": 0.1, "parameters": {"damping_ratio": 0.0028}},
+            "unexplained_structure": False}
+    rec = measurement_only_record()
+    rec = build_record(None, "decay", {}, {}, rec["fit"], rec["measurement"], diagnosis=diag)
+    b = rec["diagnosis"]["before"]
+    assert b["residual_rms_mm"] is None and b["residual_rms_m/s^2"] == 0.5
+    assert b["parameters"]["damping_ratio"] is None
+    assert "residual RMS 0.5 → 0.1 m/s^2" in diagnosis_sentence(rec["diagnosis"])

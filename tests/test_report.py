@@ -292,3 +292,33 @@ def test_amplitude_dependence_sentence():
                               amplitude_dependence={"relative_change": 1.29, "p_value": 1e-20})
     text = " ".join(summary_lines(rec))
     assert "The damping is amplitude-dependent: ζ changes by +129 %" in text
+
+
+def test_report_from_a_real_diagnosis(tmp_path):
+    """diagnose_sag on an elastica with undeclared 2.1 % parallax -> record -> report words."""
+    pytest.importorskip("matcal.diagnose")
+    from matcal.diagnose import diagnose_sag
+    from matcal.fit.geometry import elastica_sag
+    from matcal.fit.modulus import Centerline, SagProblem
+    from matcal.record import build_record
+    from conftest import make_specimen
+    spec = make_specimen("sag")
+    truth = elastica_sag(spec, 1.0e6, n=121)
+    xy = truth.centerline_mm * 1.021 + np.random.default_rng(3).normal(0, 0.03, (121, 2))
+    prob = SagProblem(Centerline(s_mm=truth.s_mm, centerline_mm=xy, confidence=np.ones(121)),
+                      spec, model="rod")
+    d = diagnose_sag(None, spec, problem=prob)
+    res = d.after.result
+    series = {"s_mm": truth.s_mm, "measured_centerline_mm": xy}
+    if hasattr(d.after.state, "curves"):
+        from matcal.record import sag_series
+        series = sag_series(d.after.state, xy, before=d.before.state)
+    rec = build_record(spec, "sag", {"kinematics": "large-deformation", "material": "rod"},
+                       res, res, {"scale_mm_per_px": 0.1}, diagnosis=d, command="test",
+                       series=series)
+    assert [e["name"] for e in rec["diagnosis"]["effects"]] == ["parallax"]
+    assert rec["model"]["effects"] == ["parallax"]
+    html = render_html(rec, [])
+    assert "Found parallax: strip lengths scaled by" in html
+    assert f"residual RMS {d.before.rms:.3g} → {d.after.rms:.3g} mm" in html
+    assert "Unexplained" not in html

@@ -229,10 +229,9 @@ def _diagnosis_figure(record, s, out, frame):
     diag = record.get("diagnosis")
     if not diag:
         return None
-    rb, ra = diag["before"]["residual_rms_mm"], diag["after"]["residual_rms_mm"]
-    labels = (f"before: no effects (RMS {_num(rb)} mm)",
+    labels = (f"before: no effects (RMS {_rms_text(diag['before'])})",
               f"after: {', '.join(e['name'] for e in diag['effects']) or 'no effect added'}"
-              f" (RMS {_num(ra)} mm)")
+              f" (RMS {_rms_text(diag['after'])})")
     if record["test"] == "sag":
         needed = ("measured_centerline_mm", "model_centerline_mm", "before_model_centerline_mm",
                   "s_mm", "residual_mm", "before_residual_mm")
@@ -309,6 +308,29 @@ def _si(v) -> str:
     return f"{v:.4e}" if v != 0 and not 1e-3 <= abs(v) < 1e4 else f"{v:#.5g}"
 
 
+def _rms_of(block: Mapping):
+    """(value, unit) of a before/after block: ``residual_rms_mm`` or another ``residual_rms_<unit>``."""
+    if block.get("residual_rms_mm") is not None:
+        return block["residual_rms_mm"], "mm"
+    for k, v in block.items():
+        if k.startswith("residual_rms") and isinstance(v, (int, float)) and not isinstance(v, bool):
+            return v, k[len("residual_rms_"):] if k.startswith("residual_rms_") else ""
+    return None, ""
+
+
+def _rms_text(block: Mapping) -> str:
+    v, u = _rms_of(block)
+    return "—" if v is None else f"{v:.3g} {u}".strip()
+
+
+def _rms_pair(diag: Mapping) -> tuple:
+    """Before/after RMS texts; the unit is written once, after the second."""
+    (b, ub), (a, ua) = _rms_of(diag["before"]), _rms_of(diag["after"])
+    if b is None or a is None:
+        return "—", "—"
+    return (f"{b:.3g}" if ub == ua else f"{b:.3g} {ub}".strip()), f"{a:.3g} {ua}".strip()
+
+
 def _num(x, digits=3) -> str:
     return "—" if x is None else f"{x:.{digits}g}"
 
@@ -354,15 +376,16 @@ def diagnosis_sentence(diag: Mapping | None) -> str:
     """The diagnosis in plain words (one or two sentences)."""
     if diag is None:
         return "No diagnosis was run."
-    rb, ra = diag["before"]["residual_rms_mm"], diag["after"]["residual_rms_mm"]
     parts = []
     for e in diag["effects"]:
         v = f"{e['value']:.4g}" if e.get("stderr") is None else \
             format_value(e["value"], e["stderr"], "").strip()
         unit = "" if e["unit"] in ("1", "") else f" {e['unit']}"
+        low = " — low confidence: structure remains" if e.get("confidence") == "low" else ""
         parts.append(f"found {e['name']}: " + _EFFECT_TEXT.get(e["name"], "{v}").format(v=v + unit)
-                     + f" ({_evidence(e['delta_bic'])}, ΔBIC {e['delta_bic']:.1f})")
-    change = f"residual RMS {_num(rb)} → {_num(ra)} mm" if rb is not None else ""
+                     + f" ({_evidence(e['delta_bic'])}, ΔBIC {e['delta_bic']:.1f}{low})")
+    rb, ra = _rms_pair(diag)
+    change = f"residual RMS {rb} → {ra}" if rb != "—" else ""
     if parts:
         text = "; ".join(parts) + (f"; {change}" if change else "") + "."
     elif not diag["unexplained_structure"]:
@@ -542,8 +565,8 @@ def _diagnosis_section(rec) -> list:
         out.append("</table>")
     names = sorted(set(d["before"]["parameters"]) | set(d["after"]["parameters"]))
     out.append("<table><tr><th></th><th>before</th><th>after</th></tr>"
-               f"<tr><td>residual RMS (mm)</td><td class='num'>{_num(d['before']['residual_rms_mm'])}"
-               f"</td><td class='num'>{_num(d['after']['residual_rms_mm'])}</td></tr>")
+               f"<tr><td>residual RMS</td><td class='num'>{e(_rms_text(d['before']))}"
+               f"</td><td class='num'>{e(_rms_text(d['after']))}</td></tr>")
     for n in names:
         unit = rec["parameters"].get(n, {}).get("unit", "")
         b, a = d["before"]["parameters"].get(n), d["after"]["parameters"].get(n)
