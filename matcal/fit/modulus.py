@@ -343,7 +343,7 @@ class SagProblem:
         for lk in np.linspace(math.log(0.3), math.log(3000.0), 28):
             E = E_k1 / math.exp(lk)
             try:
-                c = elastica_sag(self.spec, E, n=61).centerline_mm
+                c = elastica_sag(self.spec, E, n=61, resolution=160).centerline_mm
             except Exception:  # noqa: BLE001 - a failed scan point is skipped
                 continue
             rr = np.concatenate([project_to_curve(m.centerline_mm, c).distance for m in self.meas])
