@@ -301,3 +301,50 @@ def test_sag_creep_video_drifts_and_keeps_length(tmp_path):
     assert np.allclose(arc, arc[0], rtol=1e-12)
     with pytest.raises(InputError, match="decay motion"):
         render_sag(spec, c, tmp_path / "x.png", camera=cam, effects=["air_drag=0.01"])
+
+
+@pytest.mark.parametrize("given, expect", [
+    (["parallax=1.02"], {"parallax": 1.02}),
+    (["gravity_tilt=-0.5deg", "creep=0.01/s"], {"gravity_tilt": -0.5, "creep": 0.01}),
+    ({"air_drag": 0.02, "second_mode": "0.1"}, {"air_drag": 0.02, "second_mode": 0.1}),
+    (None, {}),
+])
+def test_parse_effects(given, expect):
+    from matcal.synth import parse_effects
+
+    assert parse_effects(given) == expect
+
+
+@pytest.mark.parametrize("given, msg", [
+    (["wobble=1"], "allowed: parallax, gravity_tilt"),
+    (["parallax"], "NAME=VALUE"),
+    (["parallax=abc"], "cannot read"),
+    (["gravity_tilt=1rad"], "unit must be deg"),
+    (["parallax=0.9"], "out of range"),
+    (["creep=0.1", "creep=0.2"], "twice"),
+    (["gravity_prestress=1"], "cannot be injected"),
+])
+def test_parse_effects_rejects(given, msg):
+    from matcal.synth import parse_effects
+
+    with pytest.raises(InputError, match=msg):
+        parse_effects(given)
+
+
+def test_sag_right_is_mirrored_and_decay_tilt_turns_the_strip(tmp_path):
+    spec = make_specimen("sag", setup={"clamp_side": "right"})
+    cam = default_camera(spec, width_px=320, height_px=180)
+    tr = render_sag(spec, _drooping(spec.geometry.free_length_mm), tmp_path / "r.png", camera=cam)
+    edge = np.asarray(tr.data["clamp"]["edge_px"])
+    assert tr.tip_px[0, 0] < edge[0] - 50 and tr.tip_px[0, 1] > edge[1] + 50
+    assert tr.tip_mm[0, 0] > 0                                   # lab x still away from the clamp
+    dspec = make_specimen("decay")
+    t, c = _swing(dspec.geometry.free_length_mm, T=0.05)          # hangs straight, at rest
+    cam = default_camera(dspec, width_px=320, height_px=240)
+    tr = render_decay(dspec, t, c, tmp_path / "d", fps=60, camera=cam, effects=["gravity_tilt=2"],
+                      options=RenderOptions.clean())
+    uv_tip = tr.data["tip_apparent_paper_mm"][0]
+    uv_edge = tr.data["clamp"]["edge_paper_mm"]
+    drop = dspec.geometry.free_length_mm
+    # the paper turned +2 deg: at rest the tip sits off the grid vertical through the clamp
+    assert uv_tip[0] - uv_edge[0] == pytest.approx(-drop * np.sin(np.deg2rad(2.0)), abs=2e-5)

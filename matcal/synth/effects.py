@@ -75,6 +75,8 @@ def _parse_value(name: str, raw) -> float:
             raise InputError(f"effect {name}: cannot read value {raw!r} (a number, "
                              f"optionally followed by its unit {info.unit})")
         val, unit = float(m.group(1)), m.group(2)
+        if unit.startswith("/"):            # "0.01/s" reads as 0.01 in 1/s
+            unit = "1" + unit
     if unit and unit != info.unit:
         raise InputError(f"effect {name}: unit must be {info.unit}, got {unit!r}")
     if not math.isfinite(val) or not (info.lo <= val <= info.hi):
