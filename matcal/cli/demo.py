@@ -8,7 +8,7 @@ It runs the released commands exactly as a user would type them:
    using the modulus record of step 1,
 
 then prints what was found next to the truth the synthetic media were
-rendered with (their ``*.truth.json`` sidecars).
+rendered with (``data/manifest.json``; full truth in the ``*.truth.json`` sidecars).
 """
 from __future__ import annotations
 
@@ -53,10 +53,11 @@ def _steps(data: Path, out: Path, force: bool) -> list[tuple[str, list[str]]]:
 
 
 def _truth(media: Path) -> dict:
-    p = media.with_name(media.name + ".truth.json")
+    """Rendering parameters of a bundled file, from ``data/manifest.json``."""
+    p = media.parent / "manifest.json"
     if not p.is_file():
         return {}
-    return json.loads(p.read_text())
+    return json.loads(p.read_text()).get(media.name, {})
 
 
 def _fmt_param(rec: dict, name: str) -> str:
@@ -101,9 +102,9 @@ def _summary(data: Path, out: Path) -> None:
     t_sag = _truth(data / "moldstar30_sag.jpg")
     t_dec = _truth(data / "moldstar30_decay95.mp4")
     w = sys.stdout.write
-    w("\nMold Star 30 (bundled synthetic media; truth from their .truth.json)\n")
+    w("\nMold Star 30 (bundled synthetic media; truth from data/manifest.json)\n")
     w(f"  {_fmt_param(mod, 'E')}")
-    E_true = (t_sag.get("material") or {}).get("E_Pa") or t_sag.get("E_Pa")
+    E_true = t_sag.get("E_Pa")
     w(f"   [truth {E_true:.4g} Pa]\n" if E_true else "\n")
     diag = mod.get("diagnosis") or {}
     names = [e["name"] for e in diag.get("effects", [])]
@@ -115,6 +116,5 @@ def _summary(data: Path, out: Path) -> None:
     for name in ("alpha", "beta", "tau"):
         if name in dam.get("parameters", {}):
             w(f"  {_fmt_param(dam, name)}\n")
-    truth_d = t_dec.get("damping") or {}
-    if truth_d:
-        w(f"  [truth damping {json.dumps(truth_d)}]\n")
+    if "alpha_1_s" in t_dec:
+        w(f"  [truth alpha = {t_dec['alpha_1_s']:.4g} 1/s, beta = {t_dec['beta_s']:.4g} s]\n")
