@@ -247,17 +247,31 @@ def _inset_px(poly: np.ndarray, d: float) -> np.ndarray:
     return p + d * m
 
 
-def _cover(polys_px: list, box, ss: int) -> np.ndarray:
-    """Area coverage (0-1) of filled pixel polygons in ``box`` = (x0, y0, w, h)."""
+def _cover(polys_px: list, box, ss: int, subframes: list | None = None) -> np.ndarray:
+    """Area coverage (0-1) of filled pixel polygons in ``box`` = (x0, y0, w, h).
+
+    With ``subframes`` (a list of polygon lists), the coverage is the mean over
+    them (motion blur): the sub-frames are accumulated at the sub-sample
+    resolution and area-averaged once.
+    """
     import cv2
 
     x0, y0, w, h = box
-    canvas = np.zeros((h * ss, w * ss), np.uint8)
     shift = 8
-    pts = [np.round(((_inset_px(p, _FILL_BIAS_SUBPX / ss) - [x0, y0] + 0.5) * ss - 0.5)
-                    * (1 << shift)).astype(np.int32) for p in polys_px]
-    cv2.fillPoly(canvas, pts, 255, lineType=cv2.LINE_8, shift=shift)
-    return cv2.resize(canvas.astype(np.float32) / 255.0, (w, h), interpolation=cv2.INTER_AREA)
+    frames = subframes if subframes is not None else [polys_px]
+    canvas = np.zeros((h * ss, w * ss), np.uint8)
+    acc = np.zeros((h * ss, w * ss), np.uint16) if len(frames) > 1 else None
+    for polys in frames:
+        pts = [np.round(((_inset_px(p, _FILL_BIAS_SUBPX / ss) - [x0, y0] + 0.5) * ss - 0.5)
+                        * (1 << shift)).astype(np.int32) for p in polys]
+        if acc is not None:
+            canvas[:] = 0
+        cv2.fillPoly(canvas, pts, 1, lineType=cv2.LINE_8, shift=shift)
+        if acc is not None:
+            cv2.add(acc, canvas, dst=acc, dtype=cv2.CV_16U)
+    total = (acc if acc is not None else canvas).astype(np.float32)
+    total *= 1.0 / len(frames)
+    return cv2.resize(total, (w, h), interpolation=cv2.INTER_AREA)
 
 
 def _box(polys_px: list, camera, pad: int = 6):
@@ -315,11 +329,11 @@ class _Composer:
         x0, y0, w, h = box
         img = self.paper.copy()
         if w > 0 and h > 0:
-            cov = apply_optics(np.mean([_cover(ps[:1], box, ss) for ps in polys], axis=0), self.opts)
+            cov = apply_optics(_cover(None, box, ss, [ps[:1] for ps in polys]), self.opts)
             rim = 0.0
             if len(polys[0]) > 1:
-                rim = cov - apply_optics(np.mean([_cover(ps[1:], box, ss) for ps in polys], axis=0),
-                                         self.opts)
+                inner = _cover(None, box, ss, [ps[1:] for ps in polys])
+                rim = cov - apply_optics(inner, self.opts)
             self._composite(img[y0:y0 + h, x0:x0 + w], cov, rim, box)
         cx0, cy0, cw, ch = self.clamp_box
         if cw > 0 and ch > 0:
@@ -342,12 +356,19 @@ class _Composer:
             sub *= (1.0 - self.opts.rim_darkening * np.clip(rim, 0, 1))[..., None]
 
     def _sensor(self, img, index):
+        """Shot + read noise (in place, float32), 8-bit rounding."""
         o = self.opts
         if o.read_noise > 0 or o.shot_noise > 0:
             rng = np.random.default_rng([self.seed, 1, index])
-            sigma = np.sqrt(o.read_noise ** 2 + o.shot_noise * np.clip(img, 0, None))
-            img = img + sigma * rng.standard_normal(img.shape, dtype=np.float32)
-        return np.clip(np.rint(img), 0, 255).astype(np.uint8)
+            sigma = np.maximum(img, 0.0)
+            sigma *= o.shot_noise
+            sigma += o.read_noise ** 2
+            np.sqrt(sigma, out=sigma)
+            sigma *= rng.standard_normal(img.shape, dtype=np.float32)
+            img += sigma
+        np.rint(img, out=img)
+        np.clip(img, 0, 255, out=img)
+        return img.astype(np.uint8)
 
 
 # ---------------------------------------------------------------- media
