@@ -49,7 +49,7 @@ __all__ = [
     "SCHEMA", "EFFECT_NAMES", "DAMPING_MODELS", "PARAMETER_UNITS", "SERIES_KEYS",
     "build_record", "validate_record", "write_record", "load_record",
     "record_to_json", "sha256_file", "parameters_from_fit", "fit_from_fit",
-    "decay_series", "sag_series", "camera_block", "downsample_series",
+    "decay_series", "sag_series", "fit_lab_to_paper", "camera_block", "downsample_series",
     "RecordMaterial", "material_from_record",
 ]
 
@@ -323,6 +323,29 @@ def camera_block(homography_mm_to_px, image_size_px=None, distortion=None,
            "image_size_px": None if image_size_px is None else [int(v) for v in image_size_px],
            "distortion": None if distortion is None else _plain(dict(distortion))}
     return out
+
+
+def fit_lab_to_paper(lab_mm, paper_mm) -> np.ndarray:
+    """Affine map lab-frame mm -> paper mm from corresponding points (least squares).
+
+    Parameters
+    ----------
+    lab_mm, paper_mm : (n, 2) array_like, mm, n >= 3
+        The same points in the lab frame (a measured centerline) and on the
+        paper (``camera.px_to_mm`` of its pixels).
+
+    Returns
+    -------
+    (3, 3) ndarray
+        Homogeneous matrix for :func:`camera_block`'s ``lab_to_paper``.
+    """
+    a, b = np.asarray(lab_mm, float).reshape(-1, 2), np.asarray(paper_mm, float).reshape(-1, 2)
+    ok = np.all(np.isfinite(a), axis=1) & np.all(np.isfinite(b), axis=1)
+    if ok.sum() < 3:
+        raise InputError("calibration record: need >= 3 finite point pairs to place the lab frame")
+    X = np.column_stack([a[ok], np.ones(ok.sum())])
+    coef, *_ = np.linalg.lstsq(X, b[ok], rcond=None)
+    return np.vstack([coef.T, [0.0, 0.0, 1.0]])
 
 
 def downsample_series(series: Mapping, max_points: int = _MAX_POINTS,

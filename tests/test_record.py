@@ -382,3 +382,14 @@ def test_diagnosis_in_other_units_gets_null_mm():
     assert b["residual_rms_mm"] is None and b["residual_rms_m/s^2"] == 0.5
     assert b["parameters"]["damping_ratio"] is None
     assert "residual RMS 0.5 → 0.1 m/s^2" in diagnosis_sentence(rec["diagnosis"])
+
+
+def test_fit_lab_to_paper_recovers_a_known_map():
+    from matcal.record import fit_lab_to_paper
+    th = 0.3
+    A = np.array([[-np.cos(th), np.sin(th), 41.0], [np.sin(th), np.cos(th), -7.5], [0, 0, 1]])
+    lab = np.random.default_rng(2).uniform(-50, 50, (40, 2))
+    paper = lab @ A[:2, :2].T + A[:2, 2]
+    np.testing.assert_allclose(fit_lab_to_paper(lab, paper), A, atol=1e-10)
+    with pytest.raises(InputError, match=">= 3 finite point pairs"):
+        fit_lab_to_paper(lab[:2], paper[:2])

@@ -322,3 +322,37 @@ def test_report_from_a_real_diagnosis(tmp_path):
     assert "Found parallax: strip lengths scaled by" in html
     assert f"residual RMS {d.before.rms:.3g} → {d.after.rms:.3g} mm" in html
     assert "Unexplained" not in html
+
+
+@pytest.mark.slow
+def test_overlay_on_a_rendered_sag_photo(tmp_path):
+    """synth photo -> grid camera -> strip -> fit -> record camera -> overlay at the strip's pixels."""
+    import cv2
+    from matcal.fit.geometry import elastica_sag
+    from matcal.fit.modulus import SagProblem
+    from matcal.record import build_record, camera_block, fit_lab_to_paper, sag_series
+    from matcal.synth import render_sag
+    from matcal.video.grid import calibrate_grid
+    from matcal.video.strip import measure_strip
+    from conftest import make_specimen
+    spec = make_specimen("sag")
+    truth = elastica_sag(spec, 1.0e6, n=161)
+    render_sag(spec, truth.centerline_mm, tmp_path / "sag.png", seed=1)
+    img = cv2.imread(str(tmp_path / "sag.png"))
+    cam = calibrate_grid(img, pitch_mm=1.0)
+    m = measure_strip(img, cam, spec)
+    A = fit_lab_to_paper(m.centerline_mm, cam.px_to_mm(m.centerline_px))
+    block = camera_block(cam, lab_to_paper=A)
+    assert np.abs(mm_to_px(m.centerline_mm, block) - m.centerline_px).max() < 0.05
+    fit = SagProblem(m, spec, model="rod").fit(())
+    rec = build_record(spec, "sag", {"kinematics": "large-deformation", "material": "rod"},
+                       fit.result, fit.result, {"scale_mm_per_px": cam.mm_per_px},
+                       inputs=[tmp_path / "sag.png"], command="test",
+                       series=sag_series(fit, m.centerline_mm),
+                       extras={"camera": block, "frame_image": "sag.png"})
+    # the model curve lands on the strip: its pixels are within 1.5 px of the measured ones
+    model_px = mm_to_px(rec["series"]["model_centerline_mm"], rec["camera"])
+    d = np.min(np.linalg.norm(model_px[:, None] - m.centerline_px[None], axis=2), axis=1)
+    assert np.median(d) < 1.5
+    _check_page(write_report(rec, tmp_path / "report", record_dir=tmp_path))
+    assert (tmp_path / "report" / "overlay.png").exists()

@@ -159,7 +159,10 @@ def _arr(s, key):
 
 
 def _noise(record, s):
+    """Noise floor (1 sigma, mm): series, fit, or the diagnosis' estimate."""
     v = s.get("noise_mm", record["fit"].get("noise_mm"))
+    if v is None and record.get("diagnosis"):
+        v = record["diagnosis"].get("noise_floor_mm")
     return None if v is None else float(v)
 
 
@@ -191,7 +194,8 @@ def _sag_figures(record, s, out, frame):
     sm, r = _arr(s, "s_mm"), _arr(s, "residual_mm")
     if sm is not None and r is not None:
         figs.append(("Residual vs arc length",
-                     plots.plot_residual(sm, r, out / "residual.png", noise_mm=_noise(record, s)),
+                     plots.plot_residual(sm, r, out / "residual.png", noise_mm=_noise(record, s),
+                                         rms=record["fit"].get("residual_rms_mm")),
                      "Signed normal distance of the measured points from the model curve; "
                      "the band is ±2σ of the noise floor."))
     return figs

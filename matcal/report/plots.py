@@ -144,10 +144,11 @@ def plot_overlay(frame_bgr: np.ndarray, curves_px: Mapping[str, np.ndarray], pat
 
 def _draw_role(ax, x, y, label, overlay=False):
     if label == "measured":
-        ax.plot(x, y, "o", ms=3.5 if overlay else 2.5, mew=0, alpha=0.55 if overlay else 0.8,
-                color="#00b7d4" if overlay else COLORS["measured"], label="measured", zorder=3)
+        ax.plot(x, y, "o", ms=4.0 if overlay else 2.5, mew=0, alpha=0.9 if overlay else 0.8,
+                color="#ffd400" if overlay else COLORS["measured"], label="measured", zorder=3)
     elif label == "model":
-        ax.plot(x, y, "-", lw=1.3, color=COLORS["model"], label="model (fit)", zorder=4)
+        ax.plot(x, y, "-", lw=1.0 if overlay else 1.3, color="#e6194b" if overlay else COLORS["model"],
+                label="model (fit)", zorder=4)
     else:
         ax.plot(x, y, "--", lw=1.4, color=COLORS["before"], label=label, zorder=2)
 
@@ -180,7 +181,7 @@ def plot_centerlines(measured_mm, model_mm, path, before_mm=None,
 
 
 def plot_residual(s_mm, residual_mm, path, noise_mm: float | None = None,
-                  before_residual_mm=None, unit: str = "mm",
+                  before_residual_mm=None, unit: str = "mm", rms: float | None = None,
                   xlabel: str = "arc length s from the clamp (mm)",
                   title: str = "Residual vs arc length") -> Path:
     """Signed residual against arc length (or time) with a ±2σ noise band.
@@ -193,6 +194,8 @@ def plot_residual(s_mm, residual_mm, path, noise_mm: float | None = None,
         1-sigma noise floor; the band is ±2 sigma.
     before_residual_mm : (n,) array_like, optional
         Residual of the naive fit (before the diagnosis).
+    rms : float, optional
+        RMS to print (e.g. the fit's weighted RMS); default: of ``residual_mm``.
     """
     s, r = np.asarray(s_mm, float), np.asarray(residual_mm, float)
     with _rc():
@@ -206,7 +209,7 @@ def plot_residual(s_mm, residual_mm, path, noise_mm: float | None = None,
             ax.plot(s, np.asarray(before_residual_mm, float), "-", color=COLORS["before"],
                     lw=1.0, label=f"before diagnosis (RMS {_rms(before_residual_mm):.3g} {unit})")
         ax.plot(s, r, ".-", color=COLORS["model"], lw=0.8, ms=2.5,
-                label=f"residual (RMS {_rms(r):.3g} {unit})")
+                label=f"residual (RMS {_rms(r) if rms is None else rms:.3g} {unit})")
         ax.set(xlabel=xlabel, ylabel=f"residual ({unit})", title=title)
         ax.legend(loc="best")
         return _save(fig, path)
@@ -411,11 +414,28 @@ def plot_diagnosis(path, before: Mapping, after: Mapping, x=None, residual_x=Non
             bot.axhline(0, color="#888888", lw=0.8)
             bot.plot(residual_x, r, ".-", lw=0.7, ms=2,
                      color=COLORS["before"] if j == 0 else COLORS["model"],
-                     label=f"RMS {_rms(r):.3g} {unit}")
+                     label="residual")
             bot.set(xlabel=xlabel, ylabel=f"residual ({unit})" if j == 0 else None)
-            bot.legend(loc="best")
+            bot.legend(loc="upper left" if j == 1 else "best")
+        _zoom_inset(ax[1, 1], residual_x, np.asarray(after["residual"], float),
+                    np.asarray(before["residual"], float), noise, unit)
         fig.suptitle("Diagnosis: before (left) and after (right) adding the effects")
         return _save(fig, path)
+
+
+def _zoom_inset(ax, x, r_after, r_before, noise, unit):
+    """A magnified view of the after-residual when it is much smaller than the before one."""
+    big, small = np.nanmax(np.abs(r_before)), np.nanmax(np.abs(r_after))
+    if not (np.isfinite(big) and np.isfinite(small)) or small <= 0 or small > 0.15 * big:
+        return
+    ins = ax.inset_axes([0.42, 0.5, 0.55, 0.45])
+    if noise is not None and np.isfinite(noise):
+        ins.axhspan(-2 * noise, 2 * noise, color=COLORS["noise"], alpha=0.45, lw=0)
+    ins.axhline(0, color="#888888", lw=0.6)
+    ins.plot(x, r_after, "-", lw=0.7, color=COLORS["model"])
+    ins.set_title(f"zoom ×{big / small:.0f}", fontsize=7)
+    ins.tick_params(labelsize=6)
+    ins.set_ylabel(unit, fontsize=6)
 
 
 def _diag_top(ax, side, x, residual_x, kind, frame_bgr, unit):
@@ -437,7 +457,7 @@ def _diag_top(ax, side, x, residual_x, kind, frame_bgr, unit):
             ax.grid(False)
         _draw_role(ax, m[:, 0], m[:, 1], "measured", overlay=frame_bgr is not None)
         c = _xy(curve)
-        _draw_role(ax, c[:, 0], c[:, 1], "model")
+        _draw_role(ax, c[:, 0], c[:, 1], "model", overlay=frame_bgr is not None)
         if frame_bgr is None:
             ax.set_aspect("equal", adjustable="datalim")
             ax.set(xlabel="x (mm)", ylabel="y (mm, up)")
