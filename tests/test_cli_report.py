@@ -74,3 +74,10 @@ def test_report_bad_record(tmp_path, capsys, kind):
     assert err.startswith("matcal: error:") and msg in err and err.count("\n") == 1
     assert "Traceback" not in err
     assert not out.exists()
+
+
+def test_report_out_is_a_file(tmp_path, capsys):
+    cal = write_record(decay_record(), tmp_path / "calibration.json")
+    (tmp_path / "file").write_text("x")
+    assert main(["report", str(cal), "--out", str(tmp_path / "file")]) != 0
+    assert "is not a directory" in capsys.readouterr().err

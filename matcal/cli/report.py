@@ -5,6 +5,7 @@ import logging
 from pathlib import Path
 
 from ..atomic import OutputDir
+from ..errors import InputError
 from ..record import load_record
 
 __all__ = ["register", "run"]
@@ -30,6 +31,8 @@ def run(args) -> int:
     rec_path = Path(args.record)
     rec = load_record(rec_path)                      # one-line InputError on a bad record
     out = Path(args.out) if args.out else rec_path.parent / "report"
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out {out} exists and is not a directory")
     created = not out.exists()
     try:
         with OutputDir(out, force=args.force) as od:
