@@ -104,6 +104,21 @@ class SagDiagnosis:
         return Trial(f.rss, len(f.names), segs, f.result, {"E": f.E}, f, tuple(effects),
                      {"E": f.E})
 
+    def screen(self, current: Trial, name: str):
+        """Linearised refit (one Gauss-Newton step) with ``name`` added at its null value.
+
+        Returns the predicted residual pieces (ordered like ``Trial.segments``)
+        and the parameter count; costs one Jacobian (one extra solve at most).
+        """
+        f = current.state
+        names, null, _, _ = self.problem.layout(tuple(current.effects) + (name,))
+        prev = dict(zip(f.names, f.x))
+        x = np.array([prev.get(n, v) for n, v in zip(names, null)])
+        r, J, _ = self.problem.residual_jacobian(x, names)
+        step = np.linalg.lstsq(J, -r, rcond=None)[0]
+        pred = r + J @ step
+        return _split_like(pred, current.segments, self.problem, f), len(names)
+
     def effect_value(self, trial: Trial, name: str) -> dict:
         """{value, unit, stderr, z, extra...} of an effect's parameter in ``trial``."""
         pname = SAG_EFFECTS[name][0][0]
@@ -121,6 +136,15 @@ class SagDiagnosis:
                              gravity_angle_rad=-v).root_moment_Nm_per_m
             out["stiffness_Nm_per_rad_per_m"] = (M / v) if v else math.inf
         return out
+
+
+def _split_like(r, segments, problem, f):
+    """Weighted residual vector (points per frame, then tip/root terms) -> ordered pieces."""
+    n = [len(m.s_mm) for m in problem.meas]
+    pts = np.split(r[:sum(n)], np.cumsum(n)[:-1])
+    ends = r[sum(n):].reshape(-1, 2) if problem.use_tip else np.zeros((len(n), 0))
+    return tuple(np.concatenate([e[1:], p[np.argsort(m.s_mm)], e[:1]])
+                 for p, m, e in zip(pts, problem.meas, ends))
 
 
 # ------------------------------------------------------------------ decay

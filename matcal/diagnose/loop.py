@@ -4,13 +4,15 @@ Algorithm (:func:`run_loop`)::
 
     current = problem.fit(())                      # the plain model
     repeat up to max_effects times:
-        for each candidate effect not yet chosen:
+        rank the candidates by a score test (one linearised Gauss-Newton step
+        with the effect added at its null value: predicted dBIC, no refit);
+        for each candidate in that order whose predicted dBIC < threshold:
             trial = problem.fit(chosen + [effect], start=current)
             n_eff = sum over residual pieces of n (1 - rho1) / (1 + rho1)
             dBIC  = n_eff ln(rss_trial / rss_current) + dk ln(n_eff)
             z     = |effect parameter - null| / stderr
-        take the candidate with the lowest dBIC if dBIC < threshold, z > z_min
-        and its parameter is separable (|correlation| < 0.98 with every other)
+        accept the first whose refit has dBIC < threshold, z > z_min and a
+        separable parameter (|correlation| < 0.98 with every other)
         current = its trial
     structure = assess_structure(current residual)  # runs + Ljung-Box vs noise floor
 
@@ -133,14 +135,32 @@ def _finite(v):
     return float(v) if v is not None and math.isfinite(v) else None
 
 
-def _structure(trial) -> Structure:
+def _floor(trial, min_floor):
+    import numpy as np
+    from .stats import noise_floor
+    r = np.concatenate(trial.segments)
+    return max(noise_floor(r, segments=[len(s) for s in trial.segments]), float(min_floor or 0.0))
+
+
+def _structure(trial, min_floor=0.0) -> Structure:
     import numpy as np
     r = np.concatenate(trial.segments)
-    return assess_structure(r, segments=[len(s) for s in trial.segments])
+    return assess_structure(r, segments=[len(s) for s in trial.segments],
+                            floor=_floor(trial, min_floor))
+
+
+def _dbic(segments, k, current, rss=None) -> float:
+    """dBIC of a model with residual pieces ``segments`` and ``k`` parameters vs ``current``."""
+    import numpy as np
+    if rss is None:
+        rss = float(sum(float(np.dot(s, s)) for s in segments))
+    n_eff = sum(effective_n(s) for s in segments)
+    return n_eff * math.log(max(rss, 1e-300) / current.rss) + (k - current.k) * math.log(n_eff)
 
 
 def run_loop(problem, candidates=None, *, max_effects: int = MAX_EFFECTS,
-             threshold: float = DBIC_THRESHOLD, z_min: float = Z_MIN, declared=()) -> Diagnosis:
+             threshold: float = DBIC_THRESHOLD, z_min: float = Z_MIN, declared=(),
+             min_floor: float = 0.0) -> Diagnosis:
     """Greedy effect search on ``problem`` (see module doc).
 
     Parameters
@@ -150,23 +170,41 @@ def run_loop(problem, candidates=None, *, max_effects: int = MAX_EFFECTS,
         Default: ``problem.candidates()`` (effects the data can show).
     declared : sequence of str
         Effects already in the model (not searched, kept in every fit).
+    min_floor : float
+        Lower bound of the noise floor (residual unit): the measurement's
+        resolution (e.g. 0.05 px in mm). Smoothed measurements have a
+        second-difference floor below their real accuracy; structure smaller
+        than this bound is not reported.
     """
     cands = [c for c in (candidates or problem.candidates()) if c not in declared]
     base = problem.fit(tuple(declared))
     current, chosen, found, trials = base, list(declared), [], []
     for rnd in range(max_effects):
-        best = None
+        ranked = []
         for name in cands:
             if name in chosen:
+                continue
+            try:
+                if hasattr(problem, "screen"):
+                    segs, k = problem.screen(current, name)
+                    ranked.append((_dbic(segs, k, current), name))
+                else:
+                    ranked.append((-math.inf, name))
+            except MatcalError as exc:
+                trials.append({"round": rnd + 1, "name": name, "error": str(exc)})
+        ranked.sort()
+        best = None
+        for pred, name in ranked:
+            if pred >= threshold:           # the score test says: not worth a refit
+                trials.append({"round": rnd + 1, "name": name, "delta_bic": float(pred),
+                               "screened": True, "accepted": False})
                 continue
             try:
                 t = problem.fit(tuple(chosen) + (name,), start=current)
             except MatcalError as exc:
                 trials.append({"round": rnd + 1, "name": name, "error": str(exc)})
                 continue
-            n_eff = sum(effective_n(s) for s in t.segments)
-            dk = t.k - current.k
-            dbic = n_eff * math.log(max(t.rss, 1e-300) / current.rss) + dk * math.log(n_eff)
+            dbic = _dbic(t.segments, t.k, current, t.rss)
             ev = problem.effect_value(t, name)
             mc = ev.get("max_correlation", 0.0)
             ok = dbic < threshold and ev["z"] > z_min and mc < MAX_CORRELATION
@@ -176,6 +214,8 @@ def run_loop(problem, candidates=None, *, max_effects: int = MAX_EFFECTS,
             log.info("diagnosis round %d: %s dBIC %.1f z %.1f", rnd + 1, name, dbic, ev["z"])
             if ok and (best is None or dbic < best[0]):
                 best = (dbic, name, t, len(trials) - 1)
+            if best is not None and hasattr(problem, "screen"):
+                break                        # ranked by the score test: first success wins
         if best is None:
             break
         dbic, name, t, i = best
@@ -190,8 +230,8 @@ def run_loop(problem, candidates=None, *, max_effects: int = MAX_EFFECTS,
         extra = {k: v for k, v in ev.items()
                  if k not in ("value", "unit", "stderr", "z", "max_correlation")}
         extra["z"] = _finite(ev["z"])
-        extra["confidence"] = "low" if _structure(current).structured else "high"
+        extra["confidence"] = "low" if _structure(current, min_floor).structured else "high"
         effects.append(EffectFound(name, ev["value"], ev["unit"], ev["stderr"], dbic, extra))
-    sb, sa = _structure(base), _structure(current)
+    sb, sa = _structure(base, min_floor), _structure(current, min_floor)
     return Diagnosis(tuple(effects), base, current, sb, sa, sa.structured, tuple(trials),
                      problem.kind, problem.unit)
