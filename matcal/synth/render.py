@@ -264,11 +264,14 @@ def _cover(polys_px: list, box, ss: int, subframes: list | None = None) -> np.nd
     for polys in frames:
         pts = [np.round(((_inset_px(p, _FILL_BIAS_SUBPX / ss) - [x0, y0] + 0.5) * ss - 0.5)
                         * (1 << shift)).astype(np.int32) for p in polys]
-        if acc is not None:
-            canvas[:] = 0
         cv2.fillPoly(canvas, pts, 1, lineType=cv2.LINE_8, shift=shift)
-        if acc is not None:
-            cv2.add(acc, canvas, dst=acc, dtype=cv2.CV_16U)
+        if acc is not None:                      # add and clear only this sub-frame's box
+            allp = np.vstack(pts) >> shift
+            c0, r0 = np.maximum(allp.min(axis=0) - 2, 0)
+            c1, r1 = allp.max(axis=0) + 3
+            region = (slice(r0, r1), slice(c0, c1))
+            np.add(acc[region], canvas[region], out=acc[region])
+            canvas[region] = 0
     total = (acc if acc is not None else canvas).astype(np.float32)
     total *= 1.0 / len(frames)
     return cv2.resize(total, (w, h), interpolation=cv2.INTER_AREA)
