@@ -199,3 +199,90 @@ def test_nonconvergence_is_one_line():
     with pytest.raises(ConvergenceError) as exc:
         integrate(system, np.zeros(1), dt_s=1e3, n_steps=2, max_iter=5)
     assert "\n" not in str(exc.value)
+
+
+# ---------------------------------------------------------------- the nonlinear strip
+def fit_two_modes(t, y, w1, w2):
+    """Fit two damped sinusoids + offset; returns (zeta_1, wd_1) of the first."""
+    def resid(p):
+        A, s, wd, ph, c, B, s2, wd2, ph2 = p
+        return (A * np.exp(-s * t) * np.cos(wd * t + ph) + c
+                + B * np.exp(-s2 * t) * np.cos(wd2 * t + ph2) - y)
+    p = least_squares(resid, [y[0], 0.5, w1, 0, 0, 0.1 * y[0], 1.0, w2, 0],
+                      x_scale="jac").x
+    return p[1] / np.hypot(p[1], p[2]), p[2]
+
+
+@pytest.fixture(scope="module")
+def strip95():
+    from matcal.solid import StripModel
+    from matcal.solid.modal import modal_analysis
+    from matcal.specimen import load_specimen
+    from conftest import SPECIMENS
+    model = StripModel.from_specimen(load_specimen(SPECIMENS / "moldstar30_decay95.toml"))
+    return model, modal_analysis(model, 1.0e6, 3)
+
+
+def _strip_decay_zeta(strip95, damping, duration_s):
+    from matcal.solid.transient import simulate_decay
+    model, modes = strip95
+    dec = simulate_decay(model, 1.0e6, damping, release_mm=10.0, duration_s=duration_s)
+    # lab frame: released at +10 mm lateral from the (0, -L) rest position
+    assert dec.tip_mm[0, 0] == pytest.approx(dec.static.tip_mm[0] + 10.0, abs=1e-3)
+    assert dec.tip_mm[0, 1] < -0.98 * model.strip.length_m * 1e3
+    zeta, wd = fit_two_modes(dec.t_s, dec.tip_mm[:, 0], modes.omega[0], modes.omega[1])
+    return zeta, wd, modes
+
+
+def test_strip_decay_rayleigh(strip95):
+    """Large-deformation hanging strip: zeta = alpha/(2w) + beta w_mat^2/(2w) within 2 %."""
+    alpha, beta = 0.5, 0.01
+    zeta, wd, modes = _strip_decay_zeta(strip95, Rayleigh(alpha, beta), 1.0)
+    w, s = modes.omega[0], modes.material_share[0]
+    assert zeta == pytest.approx(alpha / (2 * w) + beta * s * w ** 2 / (2 * w), rel=0.02)
+    assert wd / w == pytest.approx(np.sqrt(1 - zeta ** 2), rel=0.005)  # T/60 steps
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("damping", [KelvinVoigt(0.0064), Maxwell(((0.5, 0.01),))],
+                         ids=["kelvin-voigt", "maxwell"])
+def test_strip_decay_viscoelastic(strip95, damping):
+    """KV / Maxwell strip decays vs their complex-modulus single-mode root within 3 %."""
+    zeta, wd, modes = _strip_decay_zeta(strip95, damping, 1.3)
+    pred = _predicted_zeta(damping, modes.omega[0], modes.material_share[0])
+    assert zeta == pytest.approx(pred, rel=0.03)
+
+
+@pytest.mark.slow
+def test_turek_hron_csm3():
+    """CSM3: SVK flag 0.35 x 0.02 m, rho 1000, nu 0.4, mu 0.5 MPa, g = 2, from rest.
+
+    Reference (Turek & Hron 2006): ux = -14.305e-3 +- 14.305e-3 m,
+    uy = -63.607e-3 +- 65.160e-3 m, f = 1.0995 Hz; mean, amplitude and
+    frequency within 2 %.
+    """
+    from matcal.solid import StripModel
+    from matcal.solid.transient import integrate, strip_system
+
+    nu, mu = 0.4, 0.5e6
+    E = 2 * mu * (1 + nu)
+    model = StripModel.from_dimensions(0.35, 0.02, nu=nu, density_kg_m3=1000.0,
+                                       material="svk", formulation="mixed", nx=40, ny=4)
+    system = strip_system(model, E, gravity=2.0)
+    T = 1 / 1.0995
+    dt = T / 100
+    res = integrate(system, np.zeros(system.n), dt_s=dt, n_steps=int(np.ceil(5.0 / dt)),
+                    observe=lambda x: x[np.searchsorted(model.free_dofs, model.tip_dofs)],
+                    scheme=GeneralizedAlpha(1.0))
+    t, ux, uy = res.t_s, res.observed[:, 0], res.observed[:, 1]
+    late = t > 2.0 * T                      # after the first periods
+    for u, mean, amp in ((ux, -14.305e-3, 14.305e-3), (uy, -63.607e-3, 65.160e-3)):
+        lo, hi = u[late].min(), u[late].max()
+        assert (hi + lo) / 2 == pytest.approx(mean, rel=0.02)
+        assert (hi - lo) / 2 == pytest.approx(amp, rel=0.02)
+    # frequency from the uy zero crossings of (uy - mean)
+    z = uy[late] - (uy[late].max() + uy[late].min()) / 2
+    tl = t[late]
+    up = np.flatnonzero((z[:-1] < 0) & (z[1:] >= 0))
+    tc = tl[up] - z[up] * (tl[up + 1] - tl[up]) / (z[up + 1] - z[up])
+    assert 1 / np.mean(np.diff(tc)) == pytest.approx(1.0995, rel=0.02)

@@ -47,12 +47,19 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from ..errors import ConvergenceError, InputError
+from skfem import LinearForm, asm
+
 from .damping import KelvinVoigt, Maxwell, Rayleigh
+from .kinematics import ddot, gradient3, mul, weight
 
 __all__ = ["MechanicalSystem", "GeneralizedAlpha", "TransientResult", "integrate",
-           "DecayResult", "simulate_decay"]
+           "DecayResult", "simulate_decay", "strip_system", "InvertedElement"]
 
 log = logging.getLogger(__name__)
+
+
+class InvertedElement(ConvergenceError):
+    """A trial state inverted an element; Newton backtracks on it."""
 
 
 @dataclass(frozen=True)
@@ -65,12 +72,20 @@ class MechanicalSystem:
     dynamic : (n,) bool ndarray
         True on displacement dofs (with inertia), False on pressure dofs.
     residual : callable x -> (n,) ndarray, N
-        Static residual ``f_int(x) - f_ext`` (gravity included).
+        Static residual ``f_int(x) - f_ext`` (gravity included); raises
+        :class:`InvertedElement` for an inadmissible trial state.
     tangent : callable x -> (K_mat, K_geo), (n, n) sparse, N/m
         Material and geometric parts of d residual / dx (K_geo zero on
         pressure rows/columns).
     force_scale : float, N
         Reference force for the Newton tolerance (e.g. |gravity load|).
+    elastic_stress : callable x -> ndarray or None
+        Elastic second Piola-Kirchhoff stress at the quadrature points, Pa.
+        With ``stress_force`` it makes Maxwell branches stress-level
+        (objective under large rotations); without, they are force-level
+        (exact for linear systems).
+    stress_force : callable (x, Q) -> (n,) ndarray or None
+        ``int Q : delta E(x) dV`` for a quadrature-point stress Q, N.
     """
 
     mass: sp.spmatrix
@@ -78,6 +93,8 @@ class MechanicalSystem:
     residual: Callable[[np.ndarray], np.ndarray]
     tangent: Callable[[np.ndarray], tuple]
     force_scale: float = 1.0
+    elastic_stress: Callable | None = None
+    stress_force: Callable | None = None
 
     @property
     def n(self) -> int:
@@ -142,42 +159,76 @@ class _MaterialRate:
         self.sparse = Kmat[d][:, d]
         self._lu = None
         if a.any():
-            self._da, self._ad = Kmat[d][:, a], Kmat[a][:, d]
-            self._lu = spla.splu(Kmat[a][:, a].tocsc())
+            self.da, self.ad, self.aa = Kmat[d][:, a], Kmat[a][:, d], Kmat[a][:, a]
+            self._lu = spla.splu(self.aa.tocsc())
 
     def __matmul__(self, v):
         out = self.sparse @ v
         if self._lu is not None:
-            out = out - self._da @ self._lu.solve(self._ad @ v)
+            out = out - self.da @ self._lu.solve(self.ad @ v)
         return out
 
 
 @dataclass
 class _Damping:
-    """Per-step damping operators on the dynamic block (internal)."""
+    """Per-step viscous operators on the dynamic block (internal)."""
 
     model: object
-    q: list = field(default_factory=list)   # Maxwell branch forces, (nd,) each
+    branches: object = None     # _Branches for Maxwell
 
-    def operators(self, Mdd, S, dt):
-        """``(viscous, jac, b, maxwell)``: viscous(v) force, the displacement
-        block of its Jacobian, the weight b of S in it, and per-branch
-        (decay, gain) of the Maxwell update."""
+    def operators(self, Mdd, S):
+        """``(viscous, a, b)``: viscous(v) force = a M v + b S v."""
         m = self.model
-        if m is None:
-            return None, None, 0.0, ()
         if isinstance(m, Rayleigh):
-            return (lambda v: m.alpha * (Mdd @ v) + m.beta * (S @ v),
-                    m.alpha * Mdd + m.beta * S.sparse, m.beta, ())
+            return (lambda v: m.alpha * (Mdd @ v) + m.beta * (S @ v)), m.alpha, m.beta
         if isinstance(m, KelvinVoigt):
-            return lambda v: m.tau * (S @ v), m.tau * S.sparse, m.tau, ()
-        if isinstance(m, Maxwell):
-            coef = []
-            for g, tau in m.branches:
-                e = np.exp(-dt / tau)
-                coef.append((e, g * (1 - e) * tau / dt))
-            return None, None, 0.0, tuple(coef)
+            return (lambda v: m.tau * (S @ v)), 0.0, m.tau
+        if m is None or isinstance(m, Maxwell):
+            return None, 0.0, 0.0
         raise InputError(f"unknown damping model {m!r}")
+
+
+class _Branches:
+    """Generalized-Maxwell branch stresses Q_i, kept at the balance points.
+
+    ``dQ_i/dt + Q_i/tau_i = g_i dS_0/dt`` is integrated exactly for a linear
+    S_0 between consecutive balance points ``t_{n+1-alpha_f}`` (Simo's
+    recursive update ``Q+ = e Q + g (1 - e) tau/h (S_0+ - S_0)``, e = exp(-h/tau)).
+    Stress level (Q at quadrature points, force ``int Q : delta E``) when
+    the system provides ``elastic_stress``/``stress_force``; otherwise force
+    level with ``S @ du`` (the condensed material tangent).
+    """
+
+    def __init__(self, system, maxwell, x0, d):
+        self.system, self.br, self.d = system, maxwell.branches, d
+        self.stress_level = system.elastic_stress is not None
+        self.x_prev = np.array(x0, float)
+        self.s_prev = system.elastic_stress(x0) if self.stress_level else None
+        zero = np.zeros_like(self.s_prev) if self.stress_level else np.zeros(int(d.sum()))
+        self.Q = [zero.copy() for _ in self.br]
+        self.first = True
+
+    def coefficients(self, dt, af):
+        h = (1 - af) * dt if self.first else dt
+        out = []
+        for g, tau in self.br:
+            e = np.exp(-h / tau)
+            out.append((e, g * (1 - e) * tau / h))
+        return out
+
+    def force(self, xf, S, coef):
+        """Branch force on the dynamic dofs at balance state ``xf``; (force, pending)."""
+        if self.stress_level:
+            s0 = self.system.elastic_stress(xf)
+            Qn = [e * Q + h * (s0 - self.s_prev) for Q, (e, h) in zip(self.Q, coef)]
+            return self.system.stress_force(xf, sum(Qn))[self.d], (xf, Qn, s0)
+        du = S @ (xf[self.d] - self.x_prev[self.d])
+        Qn = [e * Q + h * du for Q, (e, h) in zip(self.Q, coef)]
+        return sum(Qn), (xf, Qn, None)
+
+    def accept(self, pending):
+        self.x_prev, self.Q, self.s_prev = pending[0].copy(), pending[1], pending[2]
+        self.first = False
 
 
 def _initial_acceleration(system, x0, v0, load0, viscous, q_sum):
@@ -194,7 +245,7 @@ def _initial_acceleration(system, x0, v0, load0, viscous, q_sum):
 def integrate(system: MechanicalSystem, x0, *, dt_s: float, n_steps: int, damping=None,
               v0=None, load: Callable[[float], np.ndarray] | None = None,
               observe: Callable[[np.ndarray], np.ndarray] | None = None,
-              scheme: GeneralizedAlpha = GeneralizedAlpha(1.0), rtol: float = 1e-8,
+              scheme: GeneralizedAlpha = GeneralizedAlpha(1.0), rtol: float = 1e-7,
               max_iter: int = 30) -> TransientResult:
     """Integrate the system from rest-or-``v0`` at ``x0`` for ``n_steps`` steps.
 
@@ -226,12 +277,11 @@ def integrate(system: MechanicalSystem, x0, *, dt_s: float, n_steps: int, dampin
     M = system.mass.tocsr()
     Mdd = M[d][:, d]
     dmp = _Damping(damping)
-    if isinstance(damping, Maxwell):
-        dmp.q = [np.zeros(int(d.sum())) for _ in damping.branches]
     x = np.array(x0, float)
     v = np.zeros(n) if v0 is None else np.array(v0, float)
-    visc0, _, _, _ = dmp.operators(Mdd, _MaterialRate(system.tangent(x)[0], d), dt_s)
-    a = _initial_acceleration(system, x, v, load(0.0), visc0, sum(dmp.q) if dmp.q else 0.0)
+    dmp.branches = _Branches(system, damping, x, d) if isinstance(damping, Maxwell) else None
+    visc0, _, _ = dmp.operators(Mdd, _MaterialRate(system.tangent(x)[0], d))
+    a = _initial_acceleration(system, x, v, load(0.0), visc0, 0.0)   # Q_i(0) = 0
     tol = rtol * system.force_scale
     t_out, obs, iters = [0.0], [observe(x)], []
     for k in range(n_steps):
@@ -252,7 +302,10 @@ def _step(system, x, v, a, dt, t_f, load, dmp, M, Mdd, d, alg, coeffs, tol, max_
     x_mid[d] = un + (1 - af) * dt * vn
     Km, Kg = system.tangent(x_mid)   # Jacobian and damping operators, frozen over the step
     S = _MaterialRate(Km, d)
-    viscous, Cjac, b_cond, mx = dmp.operators(Mdd, S, dt)
+    viscous, a_visc, b_visc = dmp.operators(Mdd, S)
+    br = dmp.branches
+    mx = br.coefficients(dt, af) if br is not None else ()
+    pending = [None]
     f_ext = load(t_f)
     gain = sum(h for _, h in mx)
 
@@ -271,49 +324,58 @@ def _step(system, x, v, a, dt, t_f, load, dmp, M, Mdd, d, alg, coeffs, tol, max_
         if viscous is not None:
             rd += viscous((1 - af) * v1 + af * vn)
         if mx:
-            du = S @ (u1 - un)
-            for q, (e, h) in zip(dmp.q, mx):
-                rd += (1 - af) * (e * q + h * du) + af * q
+            fq, pending[0] = br.force(xf, S, mx)
+            rd += fq
         r[d] = rd
         return r
 
     def factor(Km, Kg):
-        """Solver for the step Jacobian. The viscous pressure rate is condensed
-        exactly: the K_ad block is scaled by the total weight of the
-        condensed material tangent, and the pressure update is recovered
-        from the linearised constraint rows."""
+        """Solver for the step Jacobian (exact for the frozen damping operators).
+
+            The condensed material tangent S = K_dd - K_da K_aa^-1 K_ad of the
+        viscous and branch terms (weight c_S) is kept sparse with an
+        auxiliary pressure-rate block psi: u-rows get ``K_da psi``, extra
+        rows ``c_S K_ad du + K_aa psi = 0``; psi is discarded.
+        """
         K = (Km + Kg).tocsr()
         cv = (1 - af) * ga / (be * dt)
-        Jdd = (1 - am) / (be * dt * dt) * Mdd + (1 - af) * K[d][:, d]
-        if Cjac is not None:
-            Jdd = Jdd + cv * Cjac
-        if mx:
-            Jdd = Jdd + (1 - af) * gain * S.sparse
-        w_ad = (1 - af) + cv * b_cond + (1 - af) * gain
-        lu = spla.splu(_assemble_blocks(K, Jdd, d, alg, w_ad).tocsc())
-        if not alg.any():
+        stress_level = br is not None and br.stress_level
+        c_S = cv * b_visc + (0.0 if stress_level else (1 - af) * gain)
+        Jdd = ((1 - am) / (be * dt * dt) + cv * a_visc) * Mdd + (1 - af) * K[d][:, d]
+        if c_S:
+            Jdd = Jdd + c_S * S.sparse
+        if stress_level:    # branch force ~ gain * (material internal force) at (u_f, p)
+            Jdd = Jdd + (1 - af) * gain * Km.tocsr()[d][:, d]
+        J = _assemble_blocks(K, Jdd, d, alg, 1 - af)
+        n = K.shape[0]
+        if stress_level and alg.any():
+            eye = sp.identity(n, format="csr")
+            Sd, Sa = eye[:, np.flatnonzero(d)], eye[:, np.flatnonzero(alg)]
+            J = J + gain * (Sd @ Km.tocsr()[d][:, alg] @ Sa.T)
+        if not (alg.any() and c_S):
+            lu = spla.splu(J.tocsc())
             return lu.solve
-        Kad = K[alg][:, d]
-        lu_aa = spla.splu(K[alg][:, alg].tocsc())
-
-        def solve(r):
-            dx = lu.solve(r)
-            dx[alg] = lu_aa.solve(r[alg] - (1 - af) * (Kad @ dx[d]))
-            return dx
-        return solve
+        Sd = sp.identity(n, format="csr")[:, np.flatnonzero(d)]
+        J = sp.bmat([[J, Sd @ S.da], [c_S * (S.ad @ Sd.T), S.aa]], format="csc")
+        lu = spla.splu(J)
+        pad = np.zeros(S.aa.shape[0])
+        return lambda r: lu.solve(np.concatenate([r, pad]))[:n]
 
     xn1 = x.copy()
     xn1[d] = un + dt * vn      # predictor: constant velocity (safe after a release)
     solve = factor(Km, Kg)
-    r = residual(xn1)
+    try:
+        r = residual(xn1)
+    except InvertedElement:
+        xn1 = x.copy()
+        r = residual(xn1)
     tol = max(tol, 1e-10 * np.linalg.norm(r))       # relative to the predictor residual
     rn_prev = np.inf
     for it in range(1, max_iter + 1):
-        xn1 = xn1 - solve(r)
-        r = residual(xn1)
+        xn1, r = _update(residual, xn1, solve(r), t_f)
         rn = np.linalg.norm(r)
-        if rn <= tol:
-            break
+        if rn <= tol or (rn <= 100 * tol and rn > 0.5 * rn_prev):
+            break                 # converged, or stagnating at the round-off floor
         if rn > 0.1 * rn_prev:    # slow contraction: refresh the Jacobian at the iterate
             xf = xn1.copy()
             xf[d] = (1 - af) * xn1[d] + af * un
@@ -326,11 +388,22 @@ def _step(system, x, v, a, dt, t_f, load, dmp, M, Mdd, d, alg, coeffs, tol, max_
     u1 = xn1[d]
     a1, v1 = kinematics(u1)
     if mx:
-        du = S @ (u1 - un)
-        dmp.q = [e * q + h * du for q, (e, h) in zip(dmp.q, mx)]
+        br.accept(pending[0])
     v_out, a_out = np.zeros_like(v), np.zeros_like(a)
     v_out[d], a_out[d] = v1, a1
     return xn1, v_out, a_out, it
+
+
+def _update(residual, x, dx, t_f, max_cuts=8):
+    """Newton update ``x - dx``, halved while the trial state inverts an element."""
+    for _ in range(max_cuts):
+        try:
+            trial = x - dx
+            return trial, residual(trial)
+        except InvertedElement:
+            dx = 0.5 * dx
+    raise ConvergenceError(f"transient: an element inverts at t = {t_f:.4g} s "
+                           "(try a smaller --dt or release amplitude)")
 
 
 def _assemble_blocks(K, Jdd, d, alg, w_ad):
@@ -358,21 +431,52 @@ def strip_system(model, E: float, gravity: float = 9.81) -> MechanicalSystem:
     def state(xf):
         return model.state_from_x(full_vector(model, xf))
 
-    def residual(xf):
+    cache = {}
+
+    def fields(xf):          # quadrature fields of the last state asked for
+        if "x" in cache and np.array_equal(cache["x"], xf):
+            return cache["fl"]
         try:
-            return (model.internal_force(state(xf), E) - load)[f]
+            fl = model.fields(state(xf))
         except FloatingPointError:
-            raise ConvergenceError("transient: an element inverted (J <= 0)") from None
+            raise InvertedElement("transient: an element inverted (J <= 0)") from None
+        cache.update(x=np.array(xf, copy=True), fl=fl)
+        return fl
+
+    def residual(xf):
+        return (model.internal_force(state(xf), E, fields(xf)) - load)[f]
 
     def tangent(xf):
         try:
             Km, Kg = model.tangent(state(xf), E)
         except FloatingPointError:
-            raise ConvergenceError("transient: an element inverted (J <= 0)") from None
+            raise InvertedElement("transient: an element inverted (J <= 0)") from None
         return Km[f][:, f], Kg[f][:, f]
 
+    form = _branch_form(model.axisymmetric)
+
+    def elastic_stress(xf):
+        return E * fields(xf)["S"]
+
+    def stress_force(xf, Q):
+        out = np.zeros(model.n_dofs)
+        out[:model.n_u] = asm(form, model.ub, F=fields(xf)["F"], Q=Q)
+        return out[f]
+
     scale = max(np.linalg.norm(load[:model.n_u]), E * model.strip.thickness_m * 1e-6)
-    return MechanicalSystem(M, f < model.n_u, residual, tangent, float(scale))
+    return MechanicalSystem(M, f < model.n_u, residual, tangent, float(scale),
+                            elastic_stress, stress_force)
+
+
+def _branch_form(axisymmetric: bool) -> LinearForm:
+    """``int Q : dE(v) w dX`` with ``dE(v) = sym(F^T grad v)`` (Q, F quadrature fields)."""
+
+    @LinearForm
+    def branch_force(v, w):
+        A = mul(np.swapaxes(w["F"].value, 0, 1), gradient3(v, w.x, axisymmetric))
+        return ddot(w["Q"].value, 0.5 * (A + np.swapaxes(A, 0, 1))) * weight(w.x, axisymmetric)
+
+    return branch_force
 
 
 def full_vector(model, xf) -> np.ndarray:
@@ -414,7 +518,7 @@ def simulate_decay(model, E: float, damping=None, release_mm: float = 10.0,
                    duration_s: float = 1.0, dt_s: float | None = None,
                    gravity: float = 9.81, steps_per_period: int = 60,
                    centerline_every: int | None = None,
-                   scheme: GeneralizedAlpha = GeneralizedAlpha(1.0)) -> DecayResult:
+                   scheme: GeneralizedAlpha = GeneralizedAlpha(0.9)) -> DecayResult:
     """Gravity equilibrium, lateral tip pull to ``release_mm``, release, free decay.
 
     Parameters
