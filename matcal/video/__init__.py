@@ -6,5 +6,8 @@
 """
 from .io import Frame, MediaReader, open_media
 from .grid import CameraModel, calibrate_grid
+from .strip import StripMeasurement, measure_strip
+from .track import TipTracker, save_trace, track_tip
 
-__all__ = ["Frame", "MediaReader", "open_media", "CameraModel", "calibrate_grid"]
+__all__ = ["Frame", "MediaReader", "open_media", "CameraModel", "calibrate_grid",
+           "StripMeasurement", "measure_strip", "track_tip", "save_trace", "TipTracker"]

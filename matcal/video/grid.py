@@ -69,7 +69,8 @@ class CameraModel:
         1-sigma uncertainty of ``mm_per_px`` from the fit (each line counted
         as one independent datum), mm/px.
     residual_px : float
-        RMS normal distance of all accepted line samples to their model line, px.
+        RMS normal distance of all accepted line samples to their model line, px
+        (the acceptance test uses the major lines' RMS when they are recognised).
     straightness_px : float
         RMS of those residuals averaged over ~5-pitch segments of each line
         (systematic departure from straight lines after the model), px.
@@ -264,10 +265,11 @@ def _subpixel(T, r, c, hw, base):
 
 # ---------------------------------------------------------------- rough grid (spectrum)
 def _rough_pitch(d) -> float:
-    """Minor line pitch of a darkness image, px (2-D spectrum of the binary line map).
+    """Minor line pitch of a darkness image, px (2-D spectrum of the clipped line map).
 
-    Binarising the top-hat response makes major and minor lines equally
-    strong, so the spectrum peaks at the minor pitch, not at the major comb.
+    Clipping the top-hat response at its 75th percentile makes major and
+    minor lines about equally strong, so the spectrum peaks at the minor
+    pitch, not on the comb of the major lines.
     """
     import cv2
     h, w = d.shape
@@ -276,8 +278,7 @@ def _rough_pitch(d) -> float:
     patch = d[y0:y0 + n, x0:x0 + n]
     T = cv2.morphologyEx(patch, cv2.MORPH_TOPHAT,
                          cv2.getStructuringElement(cv2.MORPH_RECT, (11, 11)))
-    lo, hi = np.percentile(T, [10, 99.5])
-    B = np.clip((T - lo) / (0.3 * (hi - lo) + 1e-6), 0.0, 1.0).astype(np.float32)
+    B = np.minimum(T, float(np.percentile(T, 75)))      # majors clipped to the minors' level
     f, prom = _spectral_peak(B - B.mean(), band=(1 / 80, 1 / 2.5), axis=None)
     if prom < _MIN_PROMINENCE:
         raise MeasurementError("no graph-paper grid found in the frame (no periodic lines)")
@@ -518,7 +519,8 @@ def _scale_std(p, res, c, r0, size, pitch_mm, shift, n_lines):
 
 
 def calibrate_grid(image, pitch_mm: float = 1.0, major_every: int = 10,
-                   mask=None, max_samples: int = 20000) -> CameraModel:
+                   mask=None, max_samples: int = 20000,
+                   require_majors: bool = True) -> CameraModel:
     """Fit the camera model to the graph paper seen in one image.
 
     Parameters
@@ -533,6 +535,10 @@ def calibrate_grid(image, pitch_mm: float = 1.0, major_every: int = 10,
         True where the paper may be used for calibration.
     max_samples : int
         Line samples used by the final least-squares fit (evenly thinned).
+    require_majors : bool
+        Refuse a grid whose major lines are not recognised (default). The
+        major lines prove that the fitted pitch is the minor pitch: without
+        them a 10x wrong scale could not be excluded.
 
     Returns
     -------
@@ -569,7 +575,11 @@ def calibrate_grid(image, pitch_mm: float = 1.0, major_every: int = 10,
     G0 = np.vstack([A, [0, 0, 1.0]]) @ N
     p = np.concatenate([(G0 / G0[2, 2]).ravel()[:8], [0.0, 0.0]])
     p = _grow(p, xy, fam, seed, c, r0, size)
-    return _finish(p, xy, amp, fam, c, r0, size, pitch_mm, int(major_every), max_samples)
+    cam = _finish(p, xy, amp, fam, c, r0, size, pitch_mm, int(major_every), max_samples)
+    if require_majors and not cam.majors_found:
+        raise MeasurementError("grid found but its major lines (every "
+                               f"{major_every} minor lines) are not recognised: scale not trusted")
+    return cam
 
 
 def _finish(p, xy, amp, fam, c, r0, size, pitch_mm, every, max_samples) -> CameraModel:
@@ -607,9 +617,9 @@ def _finish(p, xy, amp, fam, c, r0, size, pitch_mm, every, max_samples) -> Camer
     n_lines = tuple(len(np.unique(idx[fam == f])) for f in (0, 1))
     cov = _coverage(xy, size)
     rms = float(np.sqrt(np.mean(r ** 2)))
-    _accept(n_lines, cov, rms, inlier_frac)
-    pitch_px = float(np.median(_pitch_weights(p, xy[::50], fam[::50], c, r0)))
     ref = is_major if is_major.sum() >= 200 else np.ones(len(xy), bool)
+    _accept(n_lines, cov, float(np.sqrt(np.mean(r[ref] ** 2))), inlier_frac)
+    pitch_px = float(np.median(_pitch_weights(p, xy[::50], fam[::50], c, r0)))
     std = _scale_std(p, res, c, r0, size, pitch_mm, shift, sum(n_lines))
     stats = dict(mm_per_px_std=std, residual_px=rms,
                  straightness_px=_straightness(r[ref], xy[ref], idx[ref], fam[ref], 5 * pitch_px),

@@ -493,13 +493,22 @@ def _smooth(pts, window: int = 9):
     """Savitzky-Golay (cubic) smoothing of station centres along the strip, (n, 2) px.
 
     Over ``window`` stations (4 mm at the default step) a cubic follows the
-    bent strip exactly to third order; it averages the edge noise of each station.
+    bent strip exactly to third order; it averages the edge noise of each
+    station. The end stations use the cubic fitted to the first/last window.
     """
-    from scipy.signal import savgol_filter
     p = np.asarray(pts, float)
-    if len(p) < window:
+    n, h = len(p), window // 2
+    if n < window:
         return p
-    return savgol_filter(p, window, 3, axis=0, mode="interp")
+    k = np.arange(-h, h + 1, dtype=float)
+    V = np.vander(k, 4, increasing=True)               # (window, 4)
+    P = np.linalg.pinv(V)                              # coefficients from samples
+    out = np.empty_like(p)
+    for i in range(2):
+        out[h:n - h, i] = np.convolve(p[:, i], P[0][::-1], mode="valid")
+        out[:h, i] = V[:h] @ (P @ p[:window, i])
+        out[n - h:, i] = V[h + 1:] @ (P @ p[n - window:, i])
+    return out
 
 
 def _origin(clamp: Clamp, stations):
