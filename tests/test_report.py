@@ -356,3 +356,11 @@ def test_overlay_on_a_rendered_sag_photo(tmp_path):
     assert np.median(d) < 1.5
     _check_page(write_report(rec, tmp_path / "report", record_dir=tmp_path))
     assert (tmp_path / "report" / "overlay.png").exists()
+
+
+def test_no_effect_diagnosis_has_no_before_after_figure(tmp_path):
+    rec = diagnosed_sag_record()
+    rec["diagnosis"]["effects"] = []
+    html = write_report(rec, tmp_path).read_text()
+    assert not (tmp_path / "diagnosis.png").exists()
+    assert "No effect found; residual at the noise floor." in html

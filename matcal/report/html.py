@@ -231,8 +231,8 @@ def _decay_figures(record, s, out):
 
 def _diagnosis_figure(record, s, out, frame):
     diag = record.get("diagnosis")
-    if not diag:
-        return None
+    if not diag or not diag["effects"]:
+        return None                      # nothing added: before and after are the same fit
     labels = (f"before: no effects (RMS {_rms_text(diag['before'])})",
               f"after: {', '.join(e['name'] for e in diag['effects']) or 'no effect added'}"
               f" (RMS {_rms_text(diag['after'])})")
