@@ -93,12 +93,12 @@ def _coverage(img, paper, strip_bgr):
     return np.where(np.abs(p - c) > 40, np.clip(a, 0.0, 1.0), 0.0)
 
 
-@pytest.mark.parametrize("tilt_deg, tol_px", [(0.0, 0.07), (3.0, 0.015)])
+@pytest.mark.parametrize("tilt_deg, tol_px", [(0.0, 0.02), (3.0, 0.015)])
 def test_strip_band_width_equals_thickness_over_scale(tmp_path, tilt_deg, tol_px):
     """Column sums of the solved coverage = thickness / (mm/px) / cos(tilt).
 
-    Edges aligned with the pixel rows are quantised to 1/strip_supersample of a
-    pixel (hence the looser tolerance without tilt); oblique edges average it out.
+    Edges aligned with the pixel rows are resolved to 1/(4 strip_supersample) px
+    by the staggered fill passes; oblique edges average the sampling out.
     """
     spec = make_specimen("sag")
     opts = RenderOptions.clean(clamp_bgr=(226.0, 232.0, 236.0))

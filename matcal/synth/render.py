@@ -233,6 +233,12 @@ def _polygon_px(camera, scene, poly_lab):
 _FILL_BIAS_SUBPX = 0.5
 
 
+#: sub-sample stagger of successive fill passes (a 4-rook pattern, in sub-samples,
+#: mean zero): edges aligned with the pixel grid are resolved to 1/(4 ss) px
+#: instead of 1/ss, at the price of a +-0.375 sub-sample smear.
+_STAGGER = (np.array([[0.0, 1.0], [1.0, 3.0], [2.0, 0.0], [3.0, 2.0]]) + 0.5) / 4.0 - 0.5
+
+
 def _inset_px(poly: np.ndarray, d: float) -> np.ndarray:
     """Move every edge of a closed polygon inwards by ``d`` px (mitred corners)."""
     p = np.asarray(poly, float)
@@ -250,6 +256,8 @@ def _inset_px(poly: np.ndarray, d: float) -> np.ndarray:
 def _cover(polys_px: list, box, ss: int, subframes: list | None = None) -> np.ndarray:
     """Area coverage (0-1) of filled pixel polygons in ``box`` = (x0, y0, w, h).
 
+    Passes are filled with the sub-sample stagger ``_STAGGER`` (4 passes for a
+    still), accumulated at the sub-sample resolution and area-averaged once.
     With ``subframes`` (a list of polygon lists), the coverage is the mean over
     them (motion blur): the sub-frames are accumulated at the sub-sample
     resolution and area-averaged once.
@@ -259,20 +267,22 @@ def _cover(polys_px: list, box, ss: int, subframes: list | None = None) -> np.nd
     x0, y0, w, h = box
     shift = 8
     frames = subframes if subframes is not None else [polys_px]
+    if len(frames) % len(_STAGGER):                  # every stagger phase equally often
+        frames = [f for f in frames for _ in _STAGGER]
+    frames = [[p + _STAGGER[j % len(_STAGGER)] / ss for p in f] for j, f in enumerate(frames)]
     canvas = np.zeros((h * ss, w * ss), np.uint8)
-    acc = np.zeros((h * ss, w * ss), np.uint16) if len(frames) > 1 else None
+    acc = np.zeros((h * ss, w * ss), np.uint16)
     for polys in frames:
         pts = [np.round(((_inset_px(p, _FILL_BIAS_SUBPX / ss) - [x0, y0] + 0.5) * ss - 0.5)
                         * (1 << shift)).astype(np.int32) for p in polys]
         cv2.fillPoly(canvas, pts, 1, lineType=cv2.LINE_8, shift=shift)
-        if acc is not None:                      # add and clear only this sub-frame's box
-            allp = np.vstack(pts) >> shift
-            c0, r0 = np.maximum(allp.min(axis=0) - 2, 0)
-            c1, r1 = allp.max(axis=0) + 3
-            region = (slice(r0, r1), slice(c0, c1))
-            np.add(acc[region], canvas[region], out=acc[region])
-            canvas[region] = 0
-    total = (acc if acc is not None else canvas).astype(np.float32)
+        allp = np.vstack(pts) >> shift           # add and clear only this pass's box
+        c0, r0 = np.maximum(allp.min(axis=0) - 2, 0)
+        c1, r1 = allp.max(axis=0) + 3
+        region = (slice(r0, r1), slice(c0, c1))
+        np.add(acc[region], canvas[region], out=acc[region])
+        canvas[region] = 0
+    total = acc.astype(np.float32)
     total *= 1.0 / len(frames)
     return cv2.resize(total, (w, h), interpolation=cv2.INTER_AREA)
 
@@ -523,9 +533,8 @@ def _check_centerlines(c, what="centerline_mm"):
 def _subframes(opts: RenderOptions, speed_px_s: float, fps: float) -> int:
     if opts.shutter_s <= 0:
         return 1
-    if opts.blur_subframes:
-        return int(opts.blur_subframes)
-    return int(np.clip(np.ceil(speed_px_s * opts.shutter_s / 0.5), 1, 32))
+    n = opts.blur_subframes or int(np.clip(np.ceil(speed_px_s * opts.shutter_s / 0.5), 1, 32))
+    return int(-(-n // 4) * 4)          # a multiple of 4: one sample stagger per sub-frame
 
 
 def render_sag(spec, centerline_mm, out_path, camera: SynthCamera | None = None,
