@@ -601,7 +601,7 @@ class _Checker:
         for name, term in b.items():
             share = term.get("share") if isinstance(term, Mapping) else term
             self.number(share, f"{key}.{name}" + (".share" if isinstance(term, Mapping) else ""),
-                        minimum=0)
+                        minimum=0, nullable=True)
 
     def fit(self, f):
         self.table(f, "fit")
