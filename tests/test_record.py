@@ -393,3 +393,50 @@ def test_fit_lab_to_paper_recovers_a_known_map():
     np.testing.assert_allclose(fit_lab_to_paper(lab, paper), A, atol=1e-10)
     with pytest.raises(InputError, match=">= 3 finite point pairs"):
         fit_lab_to_paper(lab[:2], paper[:2])
+
+
+CONTRACT_EXAMPLE = """
+{
+  "schema": "matcal.calibration/1",
+  "specimen": SPEC,
+  "test": "sag",
+  "model": { "kinematics": "large-deformation", "plane": "strain", "material": "neo-hookean",
+             "damping": null, "effects": ["parallax"] },
+  "parameters": {
+    "E": { "value": 1.0e6, "unit": "Pa", "stderr": 1.2e4, "ci95": [0.976e6, 1.024e6] }
+  },
+  "fit": { "residual_rms_mm": 0.04, "n_points": 412 },
+  "measurement": { "scale_mm_per_px": 0.1012, "period_s": null, "damping_ratio": null },
+  "diagnosis": {
+    "effects": [ { "name": "parallax", "value": 1.021, "unit": "1", "delta_bic": -310.5 } ],
+    "before": { "residual_rms_mm": 0.41, "parameters": { "E": 0.93e6 } },
+    "after":  { "residual_rms_mm": 0.04, "parameters": { "E": 1.0e6 } },
+    "unexplained_structure": false
+  },
+  "provenance": { "inputs": [ { "path": "sag.mp4", "sha256": "HASH" } ],
+                  "matcal_version": "0.1.0", "created": "2026-12-12T10:00:00Z",
+                  "command": "matcal fit-modulus sag.mp4" }
+}
+"""
+
+
+def test_contract_example_is_valid(specimen_factory, tmp_path):
+    """The record exactly as the project contract writes it validates, loads and renders."""
+    text = CONTRACT_EXAMPLE.replace("SPEC", json.dumps(specimen_factory("sag").to_dict()))
+    text = text.replace("HASH", hashlib.sha256(b"x").hexdigest())
+    rec = json.loads(text)
+    assert validate_record(rec) is rec
+    decay = json.loads(text.replace('"test": "sag"', '"test": "decay"'))
+    decay["specimen"] = specimen_factory("decay").to_dict()
+    decay["measurement"] = {"period_s": 0.4212, "damping_ratio": 0.0139, "scale_mm_per_px": 0.1,
+                            "backbone": {"amplitude": [11.0, 9.0], "frequency_hz": [2.37, 2.38],
+                                         "damping_ratio": [0.0140, 0.0138]}}
+    decay["model"]["damping"] = "rayleigh"
+    decay["parameters"].update(alpha={"value": 0.2, "unit": "1/s", "stderr": 0.01,
+                                      "ci95": [0.18, 0.22]},
+                               beta={"value": 1e-3, "unit": "s", "stderr": 1e-4,
+                                     "ci95": [8e-4, 1.2e-3]})
+    validate_record(decay)
+    p = tmp_path / "cal.json"
+    p.write_text(json.dumps(rec))
+    assert load_record(p) == rec
