@@ -364,3 +364,27 @@ def test_no_effect_diagnosis_has_no_before_after_figure(tmp_path):
     html = write_report(rec, tmp_path).read_text()
     assert not (tmp_path / "diagnosis.png").exists()
     assert "No effect found; residual at the noise floor." in html
+
+
+def test_plots_survive_missing_points(tmp_path):
+    """null (NaN) entries from the JSON and tiny inputs still give a readable PNG."""
+    from matcal.report import plots
+    import cv2
+    nan = np.nan
+    xy = np.array([[0, 0], [10, -1], [nan, nan], [20, -5], [30, -12.0]])
+    frame = synthetic_frame()
+    cam = sag_record()["camera"]
+    paths = [
+        plots.plot_overlay(frame, {"measured": mm_to_px(xy, cam), "model": mm_to_px(xy, cam)},
+                           tmp_path / "o.png"),
+        plots.plot_centerlines(xy, xy, tmp_path / "c.png"),
+        plots.plot_residual([0, 1, 2, 3], [0.1, nan, -0.1, 0.0], tmp_path / "r.png", noise_mm=nan),
+        plots.plot_decay([0, 0.1, 0.2], [1.0, nan, 0.5], tmp_path / "d.png"),
+        plots.plot_log_decrement([3.0], [0.08], tmp_path / "l.png"),
+        plots.plot_backbone([3.0], [2.3], [0.014], tmp_path / "b.png"),
+        plots.plot_budget({"E": {"budget": {"thickness": {"share": None}, "stat": 1.0}}},
+                          tmp_path / "u.png"),
+    ]
+    for p in paths:
+        img = cv2.imread(str(p))
+        assert img is not None and img.shape[0] > 100 and img.std() > 5
