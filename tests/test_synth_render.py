@@ -348,3 +348,22 @@ def test_sag_right_is_mirrored_and_decay_tilt_turns_the_strip(tmp_path):
     drop = dspec.geometry.free_length_mm
     # the paper turned +2 deg: at rest the tip sits off the grid vertical through the clamp
     assert uv_tip[0] - uv_edge[0] == pytest.approx(-drop * np.sin(np.deg2rad(2.0)), abs=2e-5)
+
+
+def test_polygon_fill_area_is_unbiased():
+    """Filled random rectangles: area error per unit perimeter (an edge offset) ~ 0."""
+    from matcal.synth.render import _cover
+
+    rng = np.random.default_rng(0)
+    errs = {"oblique": [], "aligned": []}
+    for _ in range(30):
+        w, h = rng.uniform(5, 30, 2)
+        rect = np.array([[0, 0], [w, 0], [w, h], [0, h]])
+        a = rng.uniform(0, np.pi)
+        rot = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+        for kind, P in (("oblique", rect @ rot.T + 40 + rng.uniform(0, 1, 2)),
+                        ("aligned", rect + 20 + rng.uniform(0, 1, 2))):
+            cov = _cover([P[::-1] if rng.uniform() < 0.5 else P], (0, 0, 80, 80), 8)
+            errs[kind].append((cov.sum() - w * h) / (2 * (w + h)))
+    for kind, e in errs.items():
+        assert abs(np.mean(e)) < 0.008 and np.std(e) < 0.01, (kind, np.mean(e), np.std(e))
