@@ -82,3 +82,13 @@ def test_gravity_prestress_explains_thesis_period():
     assert abs(c.error_after) < 0.05           # with self-weight prestress: close
     assert c.delta_bic < -10
     assert 0.8 < c.gamma < 1.2
+
+
+@pytest.mark.slow
+def test_false_alarm_rate_clean_decay():
+    """Clean decays, 20 noise seeds: an effect is claimed in at most 1 (5 %)."""
+    claims = 0
+    for seed in range(20):
+        t, x = decay_trace(seed=300 + seed)
+        claims += bool(diagnose_decay(t, x).effects)
+    assert claims <= 1, claims

@@ -112,3 +112,14 @@ def test_creep_needs_frames_in_time_and_is_found(spec):
     assert d.after.params["E"] == pytest.approx(E_TRUE, rel=0.02)
     assert abs(d.before.params["E"] / E_TRUE - 1) > 0.05
     del elastica_sag
+
+
+@pytest.mark.slow
+def test_false_alarm_rate_clean_sag(spec):
+    """Clean data, 20 noise seeds: an effect is claimed in at most 1 (5 %)."""
+    s, xy = truth_sag(spec, E_TRUE)
+    claims = 0
+    for seed in range(20):
+        d = diagnose_sag(measure(s, xy, noise=NOISE, seed=200 + seed, every=2), spec, model="rod")
+        claims += bool(d.effects)
+    assert claims <= 1, claims

@@ -207,3 +207,32 @@ def test_bad_input():
     with pytest.raises(MeasurementError):
         fit_modulus(Centerline(np.arange(3.0), np.zeros((3, 2)), np.ones(3)),
                     make_specimen("sag"), model="rod")
+
+
+# ------------------------------------------------------------------ coverage (slow)
+def _ar1(rng, n, rho, sigma):
+    e = rng.normal(0, sigma * math.sqrt(1 - rho * rho), (n, 2))
+    out = np.zeros((n, 2))
+    out[0] = rng.normal(0, sigma, 2)
+    for i in range(1, n):
+        out[i] = rho * out[i - 1] + e[i]
+    return out
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("rho", [0.0, 0.6])
+def test_ci95_coverage_over_seeds(rho):
+    """Statistical ci95 (no tolerances) covers the truth in >= 90 % of 30 noise seeds,
+    for white noise and for AR(1)-correlated noise along the strip (lag-1 rho)."""
+    spec = make_specimen("sag", geometry={"thickness_tol_mm": 0.0})
+    s, xy = truth_sag(spec, 1.0e6)
+    idx = np.arange(0, len(s), 2)
+    hits = 0
+    for seed in range(30):
+        rng = np.random.default_rng(100 + seed)
+        pts = xy[idx] + _ar1(rng, len(idx), rho, 0.1)
+        res = fit_modulus(Centerline(s[idx], pts, np.ones(len(idx))), spec, model="rod",
+                          density_rel_std=0.0)
+        lo, hi = res.params["E"].ci95
+        hits += lo <= 1.0e6 <= hi
+    assert hits >= 27, hits

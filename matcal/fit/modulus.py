@@ -211,7 +211,7 @@ class SagProblem:
     """Measured centerlines + specimen + forward model; ``fit(effects)`` refits."""
 
     def __init__(self, measurements, spec, *, model=None, nuisances=("offset",),
-                 weights="confidence", use_tip=True):
+                 weights="confidence", use_tip=True, density_rel_std=DENSITY_REL_STD):
         ms = measurements if isinstance(measurements, (list, tuple)) else [measurements]
         self.meas = [as_centerline(m) for m in ms]
         if spec.setup.test != "sag":
@@ -220,6 +220,7 @@ class SagProblem:
         self.forward = default_forward(spec, model)
         self.nuisances = tuple(nuisances)
         self.use_tip = bool(use_tip)
+        self.density_rel_std = float(density_rel_std)
         self.w = [np.sqrt(m.confidence) if weights == "confidence" else np.ones(len(m.s_mm))
                   for m in self.meas]
         self.times = np.array([m.t_s if m.t_s is not None else 0.0 for m in self.meas])
@@ -404,7 +405,9 @@ class SagProblem:
         if g.thickness_tol_mm > 0:
             res = res.with_input_uncertainty("thickness", {"E": -2.0 * E / g.thickness_mm},
                                              g.thickness_tol_mm, "mm")
-        res = res.with_input_uncertainty("density", {"E": E}, DENSITY_REL_STD, "1 (relative)")
+        if self.density_rel_std > 0:
+            res = res.with_input_uncertainty("density", {"E": E}, self.density_rel_std,
+                                             "1 (relative)")
         scale_std = max((m.scale_rel_std for m in self.meas), default=0.0)
         if scale_std > 0:
             projs = [project_to_curve(m.centerline_mm, c)
@@ -457,7 +460,7 @@ def _identifiability_notes(res: FitResult, spec) -> FitResult:
 
 
 def fit_modulus(measurements, spec, *, model=None, nuisances=("offset",), effects=(),
-                start=None) -> FitResult:
+                start=None, density_rel_std=DENSITY_REL_STD) -> FitResult:
     """E from one or several measured sag centerlines.
 
     Parameters
@@ -475,6 +478,9 @@ def fit_modulus(measurements, spec, *, model=None, nuisances=("offset",), effect
         ``("offset",)`` (2 parameters) or ``()``.
     effects : tuple of str
         Diagnosis effects to include (see :data:`SAG_EFFECTS`).
+    density_rel_std : float
+        1-sigma relative uncertainty of the density (default 1 %, a maker's
+        datasheet value; the specimen file has no key for it).
 
     Returns
     -------
@@ -482,5 +488,5 @@ def fit_modulus(measurements, spec, *, model=None, nuisances=("offset",), effect
         ``E`` (Pa) with total stderr/ci95 and budget (statistical, thickness,
         density, scale), nuisance/effect parameters, normal-distance residual (mm).
     """
-    return SagProblem(measurements, spec, model=model, nuisances=nuisances).fit(
-        effects, start=start).result
+    return SagProblem(measurements, spec, model=model, nuisances=nuisances,
+                      density_rel_std=density_rel_std).fit(effects, start=start).result
