@@ -12,7 +12,7 @@ from _records import (DECAY_PERIOD, decay_record, diagnosed_decay_record, diagno
 from matcal.errors import InputError
 from matcal.record import camera_block
 from matcal.report import diagnosis_sentence, summary_lines, write_report
-from matcal.report.html import determination, format_value, render_html
+from matcal.report.html import citation, determination, format_value, render_html
 from matcal.report.plots import envelope_curve, mm_to_px
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -388,3 +388,14 @@ def test_plots_survive_missing_points(tmp_path):
     for p in paths:
         img = cv2.imread(str(p))
         assert img is not None and img.shape[0] > 100 and img.std() > 5
+
+
+def test_citation_line(tmp_path):
+    p = tmp_path / "sag.png"
+    p.write_bytes(b"frame")
+    rec = sag_record(inputs=[p])
+    text = citation(rec)
+    assert text.startswith("E = 1.000 ± 0.012 MPa (1σ; plane strain, neo-hookean)")
+    assert rec["provenance"]["created"] in text and rec["provenance"]["inputs"][0]["sha256"][:12] in text
+    assert "Cite as:" in render_html(rec, [])
+    assert citation(measurement_only_record()).startswith("T = 0.4212 s; ζ = 0.0139")

@@ -22,7 +22,7 @@ from ..errors import InputError
 from ..record import PARAMETER_UNITS, validate_record
 from . import plots
 
-__all__ = ["write_report", "render_figures", "render_html", "summary_lines",
+__all__ = ["write_report", "render_figures", "render_html", "summary_lines", "citation",
            "diagnosis_sentence", "format_value", "determination", "REPORT_NAME", "FIGURE_NAMES"]
 
 log = logging.getLogger(__name__)
@@ -594,6 +594,25 @@ def _figure_section(figures) -> list:
     return out
 
 
+def citation(rec: Mapping) -> str:
+    """One line to cite the record: material values, model, version, time, input hashes."""
+    vals = [f"{n} = {format_value(p['value'], p.get('stderr'), p['unit'])}"
+            for n, p in rec["parameters"].items() if _is_material(n) and not p.get("fixed")
+            and p.get("identified", True)]
+    m = rec["model"]
+    model = ", ".join(x for x in (m["plane"] and f"plane {m['plane']}", m["material"],
+                                  m["damping"]) if x)
+    meas = rec["measurement"]
+    if not vals and meas.get("period_s"):
+        vals = [f"T = {meas['period_s']:.5g} s", f"ζ = {meas['damping_ratio']:.4g}"]
+    who = f"'{rec['specimen']['name']}'" if rec["specimen"] else "a measurement"
+    hashes = ", ".join(i["sha256"][:12] for i in rec["provenance"]["inputs"])
+    return (f"{'; '.join(vals) or 'no parameters'}" + (f" (1σ; {model})" if model else "")
+            + f" — matcal {rec['provenance']['matcal_version']} calibration of {who}, "
+            f"created {rec['provenance']['created']}"
+            + (f"; inputs sha256 {hashes}…" if hashes else "") + ".")
+
+
 def _provenance_section(rec) -> list:
     e, p = escape, rec["provenance"]
     rows = "".join(f"<tr><td><code>{e(i['path'])}</code></td><td><code>{e(i['sha256'])}</code></td></tr>"
@@ -601,7 +620,7 @@ def _provenance_section(rec) -> list:
     m = rec["model"]
     model = ", ".join(f"{k}: {m[k]}" for k in ("kinematics", "plane", "material", "damping")
                       if m.get(k)) + (f"; effects: {', '.join(m['effects'])}" if m["effects"] else "")
-    return ["<h2>Provenance</h2><table>",
+    return ["<h2>Provenance</h2>", f"<p><b>Cite as:</b> {e(citation(rec))}</p><table>",
             f"<tr><th>command</th><td><code>{e(p['command'])}</code></td></tr>",
             f"<tr><th>created (UTC)</th><td>{e(p['created'])}</td></tr>",
             f"<tr><th>matcal</th><td>{e(p['matcal_version'])}</td></tr>",
