@@ -16,7 +16,7 @@ from .effects import (DECAY_CANDIDATES, SAG_CANDIDATES, VOCABULARY, DecayDiagnos
 from .loop import DBIC_THRESHOLD, Diagnosis, EffectFound, run_loop
 from .stats import Structure, assess_structure, noise_floor
 
-__all__ = ["diagnose", "diagnose_sag", "diagnose_decay", "Diagnosis", "EffectFound", "Trial",
+__all__ = ["diagnose", "diagnose_sag", "diagnose_decay", "diagnose_prestress", "Diagnosis", "EffectFound", "Trial",
            "SagDiagnosis", "DecayDiagnosis", "prestress_check", "PrestressCheck", "run_loop",
            "assess_structure", "noise_floor", "Structure", "VOCABULARY", "SAG_CANDIDATES",
            "DECAY_CANDIDATES", "DBIC_THRESHOLD"]
@@ -39,6 +39,48 @@ def diagnose_decay(t_s, x, *, f0_hz=None, zeta0=None, mode2_hz=None, declared=()
     """Diagnose one decay trace ``x(t)`` (mm for video; any unit for a sensor)."""
     prob = DecayDiagnosis(t_s, x, f0_hz=f0_hz, zeta0=zeta0, mode2_hz=mode2_hz)
     return run_loop(prob, candidates, declared=tuple(declared), **loop_kw)
+
+
+def diagnose_prestress(spec, E: float, measured_period_s: float, period_stderr_s: float,
+                       model=None) -> Diagnosis:
+    """``gravity_prestress`` for a bending-only baseline, as a :class:`Diagnosis`.
+
+    The baseline predicts the hanging strip's first period from bending alone
+    (E fixed, e.g. by a static calibration); the extension adds the
+    self-weight (geometric) stiffness with a fitted factor ``gamma`` (value,
+    1 = the full gravity prestress). ``before``/``after`` hold the predicted
+    period and its relative error; the residual is in s.
+    ``unexplained_structure`` is True when the prestressed model still
+    misses the measurement by more than 3 stderr.
+    """
+    import math
+
+    import numpy as np
+
+    from .stats import Structure
+
+    c = prestress_check(spec, E, measured_period_s, period_stderr_s, model=model)
+    err_b = c.bending_only_period_s - measured_period_s
+    err_a = c.prestressed_period_s - measured_period_s
+
+    def trial(err, T, k):
+        return Trial(err * err, k, (np.array([err]),), None, {}, None, (),
+                     {"E": float(E), "period_s": float(T),
+                      "period_error": float(T / measured_period_s - 1)})
+
+    before, after = trial(err_b, c.bending_only_period_s, 0), trial(err_a, c.prestressed_period_s, 1)
+    found = ()
+    if c.delta_bic < DBIC_THRESHOLD:
+        found = (EffectFound("gravity_prestress", c.gamma, "1", c.gamma_stderr, c.delta_bic,
+                             {"material_share": c.material_share,
+                              "confidence": "high" if abs(err_a) < 3 * period_stderr_s else "low"}),)
+    st = lambda e: Structure(abs(e), period_stderr_s, abs(e) / period_stderr_s, 1.0, 1.0,  # noqa
+                             bool(abs(e) > 3 * period_stderr_s))
+    sa = st(err_a if found else err_b)
+    return Diagnosis(found, before, after if found else before, st(err_b), sa, sa.structured,
+                     ({"round": 1, "name": "gravity_prestress", "delta_bic": c.delta_bic,
+                       "z": abs(c.gamma) / c.gamma_stderr if c.gamma_stderr > 0 else math.inf,
+                       "accepted": bool(found)},), "decay", "s")
 
 
 def diagnose(data, spec=None, **kw) -> Diagnosis:

@@ -1,0 +1,152 @@
+"""Diagnosis benchmarks: cost vs the plain fit, false-alarm rates, the thesis loop.
+
+    python benchmarks/diagnose.py            # everything
+    python benchmarks/diagnose.py --thesis   # only the figures of docs/closing-the-loop.md
+    python benchmarks/diagnose.py --cost     # only the cost ratio
+    python benchmarks/diagnose.py --alarms   # only the false-alarm rates (20 seeds each)
+
+Prints figures and ratios; asserts nothing (the tests do that).
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tests"))
+
+from matcal.specimen import load_specimen  # noqa: E402
+
+SPECS = ROOT / "data" / "specimens"
+#: thesis Table 2 Rayleigh pairs (alpha 1/s, beta s) and the measured Exp 1 figures
+THESIS_RAYLEIGH = {95: (0.2, 0.001), 85: (0.1, 0.001)}
+THESIS_T95, THESIS_ZETA95 = 0.425, 0.013809
+
+
+def thesis(element_size_mm=1.0):
+    from matcal.diagnose import diagnose_prestress
+    from matcal.solid import StripModel, modal_analysis
+
+    print("== gravity prestress: bending-only baseline with the static E = 1 MPa ==")
+    s95 = load_specimen(SPECS / "moldstar30_decay95.toml")
+    m95 = StripModel.from_specimen(s95, element_size_mm=element_size_mm)
+    for rel in (0.01, 0.002):
+        d = diagnose_prestress(s95, 1.0e6, THESIS_T95, rel * THESIS_T95, model=m95)
+        b, a = d.before.summary, d.after.summary
+        e = d.effects[0] if d.effects else None
+        print(f"period stderr {100 * rel:.1f} %: bending-only T = {b['period_s']:.4f} s "
+              f"({100 * b['period_error']:+.1f} %), with gravity prestress T = "
+              f"{a['period_s']:.4f} s ({100 * a['period_error']:+.2f} %); effect "
+              f"{e.name if e else None} gamma = {e.value:.3f} +- {e.stderr:.3f}, dBIC = "
+              f"{e.delta_bic:.0f}; unexplained: {d.unexplained_structure}")
+    print(f"bending-only E needed to hit {THESIS_T95} s: "
+          f"{1e6 * (d.before.summary['period_s'] / THESIS_T95) ** 2 / 1e6:.2f} MPa")
+
+    print("\n== two free lengths: implied damping ratios of the thesis' Rayleigh pairs ==")
+    rows = {}
+    for L in (95, 85):
+        s = load_specimen(SPECS / f"moldstar30_decay{L}.toml")
+        m = StripModel.from_specimen(s, element_size_mm=element_size_mm)
+        md = modal_analysis(m, 1.0e6, n_modes=1, prestress=True)
+        T, share = 1.0 / float(md.frequencies_hz[0]), float(md.material_share[0])
+        w = 2 * math.pi / T
+        a, b = THESIS_RAYLEIGH[L]
+        z_thesis = a / (2 * w) + b * w / 2                  # thesis convention (beta on all of K)
+        rows[L] = (T, w, share, z_thesis)
+        print(f"{L} mm: T = {T:.4f} s, w = {w:.3f} rad/s, material share {share:.3f}; "
+              f"alpha={a}, beta={b} -> zeta = {a / (2 * w):.5f} + {b * w / 2:.5f} = {z_thesis:.5f}")
+    print(f"measured zeta (95 mm, thesis script) = {THESIS_ZETA95}; implied 95 mm zeta differs "
+          f"by {100 * (rows[95][3] / THESIS_ZETA95 - 1):+.1f} %")
+    L1, L2 = 95, 85
+    z = np.array([rows[L1][3], rows[L2][3]])
+    w = np.array([rows[L1][1], rows[L2][1]])
+    sh = np.array([rows[L1][2], rows[L2][2]])
+    print(f"zeta(85)/zeta(95) implied = {z[1] / z[0]:.3f}")
+    models = {
+        "constant zeta (frequency-independent loss)": np.ones(2),
+        "alpha only, zeta = alpha/(2w) (mass-proportional: external/air-like)": 1 / (2 * w),
+        "beta on all K, zeta = beta w/2 (thesis convention)": w / 2,
+        "beta on K_material, zeta = beta w_mat^2/(2w) (Kelvin-Voigt, contract)": sh * w / 2,
+    }
+    print("one-parameter models through both lengths (least squares on relative error):")
+    for name, basis in models.items():
+        c = float(np.sum(basis / z) / np.sum((basis / z) ** 2))
+        pred = c * basis
+        err = pred / z - 1
+        print(f"  {name}: parameter {c:.5g}, predicted ratio {basis[1] / basis[0]:.3f}, "
+              f"errors {100 * err[0]:+.1f} % / {100 * err[1]:+.1f} %")
+    for conv, col in (("thesis", w / 2), ("contract", sh * w / 2)):
+        A = np.column_stack([1 / (2 * w), col])
+        al, be = np.linalg.solve(A, z)
+        print(f"  exact two-parameter Rayleigh fit ({conv} convention): alpha = {al:.4f} 1/s, "
+              f"beta = {be:.5f} s")
+    return rows
+
+
+def cost(n_repeat=1):
+    """Plain fit vs diagnosis on FE centerlines (solid model, clean and with parallax)."""
+    from matcal.diagnose import diagnose_sag
+    from matcal.fit.modulus import Centerline, SagProblem
+    from matcal.solid import StripModel, solve_static
+
+    spec = load_specimen(SPECS / "moldstar30_sag.toml")
+    st = solve_static(StripModel.from_specimen(spec), 1.0e6)
+    s = st.s_mm
+    rng = np.random.default_rng(0)
+    print("\n== diagnosis cost vs the plain fit (finite-element forward model) ==")
+    for label, scale in (("clean", 1.0), ("parallax 1.03", 1.03)):
+        xy = np.array([np.interp(np.linspace(0, s[-1], 177), s, st.centerline_mm[:, k])
+                       for k in (0, 1)]).T * scale
+        xy = xy + rng.normal(0, 0.02, xy.shape)
+        m = Centerline(np.linspace(0, s[-1], 177), xy, np.ones(177))
+        prob = SagProblem([m], spec)
+        t0 = time.perf_counter()
+        prob.fit()
+        t_fit = time.perf_counter() - t0
+        n_fit = prob.nsolve
+        t0 = time.perf_counter()
+        d = diagnose_sag([m], spec, problem=prob)
+        t_diag = time.perf_counter() - t0
+        print(f"{label}: plain fit {t_fit:.2f} s ({n_fit} FE solves), diagnosis {t_diag:.2f} s "
+              f"({prob.nsolve - n_fit} more solves) -> ratio {t_diag / t_fit:.2f}; found "
+              f"{[e.name for e in d.effects]}")
+
+
+def alarms(n=20):
+    from matcal.diagnose import diagnose_decay, diagnose_sag
+    from test_diagnose_decay import decay_trace
+    from test_fit_modulus import make_specimen, measure, truth_sag
+
+    print("\n== false alarms on clean data ==")
+    spec = make_specimen("sag")
+    s, xy = truth_sag(spec, 1.0e6)
+    t0 = time.perf_counter()
+    c = sum(bool(diagnose_sag(measure(s, xy, noise=0.05, seed=500 + k, every=2), spec,
+                              model="rod").effects) for k in range(n))
+    print(f"sag (rod model, 0.05 mm noise): {c}/{n} claimed ({time.perf_counter() - t0:.1f} s)")
+    c = sum(bool(diagnose_decay(*decay_trace(seed=600 + k)).effects) for k in range(n))
+    print(f"decay (60 fps, 8 s, 0.05 mm noise): {c}/{n} claimed")
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--thesis", action="store_true")
+    ap.add_argument("--cost", action="store_true")
+    ap.add_argument("--alarms", action="store_true")
+    a = ap.parse_args()
+    every = not (a.thesis or a.cost or a.alarms)
+    if a.thesis or every:
+        thesis()
+    if a.cost or every:
+        cost()
+    if a.alarms or every:
+        alarms()
+
+
+if __name__ == "__main__":
+    main()
