@@ -106,3 +106,31 @@ def test_rayleigh_zeta_convention():
     om, share = np.array([10.0, 60.0]), np.array([0.3, 0.8])
     z = rayleigh_zeta(om, share, 0.2, 0.001)
     assert np.allclose(z, 0.2 / (2 * om) + 0.001 * share * om / 2)
+
+
+@pytest.mark.slow
+def test_modal_superposition_tracks_the_full_transient():
+    """Small release (3 mm on 95 mm): modal motion vs matcal.solid.simulate_decay.
+
+    The transient starts from a tip pull (not the pure mode-1 shape), so the
+    traces differ by the higher-mode content; the period and the decay agree.
+    """
+    from matcal.solid import Rayleigh, StripModel, simulate_decay
+    from matcal.specimen import load_specimen
+    from matcal.synth.motion import decay_from_solid
+    from tests.conftest import SPECIMENS
+
+    spec = load_specimen(SPECIMENS / "moldstar30_decay95.toml")
+    full = simulate_decay(StripModel.from_specimen(spec), 1e6, damping=Rayleigh(0.4, 0.0),
+                          release_mm=3.0, duration_s=1.3, steps_per_period=120)
+    mot = decay_from_solid(spec, 1e6, 3.0, 1.3, rayleigh=(0.4, 0.0), n_modes=3)
+
+    def crossings(t, x):
+        i = np.nonzero((x[:-1] > 0) & (x[1:] <= 0))[0]
+        return t[i] - x[i] * (t[i + 1] - t[i]) / (x[i + 1] - x[i])
+
+    T_full = np.diff(crossings(full.t_s, full.tip_mm[:, 0])).mean()
+    T_modal = np.diff(crossings(mot.t_s, mot.tip_mm[:, 0])).mean()
+    assert T_modal == pytest.approx(T_full, rel=5e-3)
+    x = np.interp(full.t_s, mot.t_s, mot.tip_mm[:, 0])
+    assert np.sqrt(np.mean((x - full.tip_mm[:, 0]) ** 2)) < 0.08 * 3.0
