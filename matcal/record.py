@@ -49,7 +49,7 @@ __all__ = [
     "SCHEMA", "EFFECT_NAMES", "DAMPING_MODELS", "PARAMETER_UNITS", "SERIES_KEYS",
     "build_record", "validate_record", "write_record", "load_record",
     "record_to_json", "sha256_file", "parameters_from_fit", "fit_from_fit",
-    "decay_series", "sag_series", "fit_lab_to_paper", "camera_block", "downsample_series",
+    "decay_series", "sag_series", "modal_series", "fit_lab_to_paper", "camera_block", "downsample_series",
     "RecordMaterial", "material_from_record",
 ]
 
@@ -89,6 +89,8 @@ SERIES_KEYS = {
     "envelope": "{x0, zeta, omega_rad_s, t0_s, offset}: x0*exp(-zeta*omega*(t-t0))/sqrt(1-zeta^2)",
     "cycle_amplitude": "(k,) amplitude of each cycle, trace unit",
     "log_decrement": "(k,) log decrement of each cycle",
+    "modal_points": "{label, free_length_mm, zeta, zeta_stderr, omega_rad_s, material_share, "
+                    "zeta_model}: each decay on the modal model (lists of equal length)",
 }
 
 _MAX_POINTS = 1500
@@ -272,6 +274,33 @@ def sag_series(fit, measured_centerline_mm, before=None, noise_mm=None, frame: i
     if noise_mm is not None:
         out["noise_mm"] = float(noise_mm)
     return out
+
+
+def modal_series(points, zeta_model=None) -> dict:
+    """Report series of a damping fit: the decays placed on the modal model.
+
+    Parameters
+    ----------
+    points : sequence of ModalPoint-like
+        ``label``, ``free_length_mm``, ``zeta``, ``zeta_stderr``,
+        ``omega_rad_s``, ``material_share`` (:func:`matcal.fit.damping.modal_points`).
+    zeta_model : (k,) array_like, optional
+        The fitted damping model's zeta at each point
+        (:func:`matcal.fit.damping.predicted_zeta`).
+
+    Returns
+    -------
+    dict
+        ``{"modal_points": {...}}`` to merge into ``series``.
+    """
+    pts = list(points)
+    block = {"label": [str(p.label) for p in pts],
+             **{k: [float(getattr(p, k)) for p in pts]
+                for k in ("free_length_mm", "zeta", "zeta_stderr", "omega_rad_s",
+                          "material_share")}}
+    if zeta_model is not None:
+        block["zeta_model"] = [float(z) for z in np.asarray(zeta_model, float)]
+    return {"modal_points": block}
 
 
 def sha256_file(path: str | Path, chunk: int = 1 << 20) -> str:

@@ -399,3 +399,23 @@ def test_citation_line(tmp_path):
     assert rec["provenance"]["created"] in text and rec["provenance"]["inputs"][0]["sha256"][:12] in text
     assert "Cite as:" in render_html(rec, [])
     assert citation(measurement_only_record()).startswith("T = 0.4212 s; ζ = 0.0139")
+
+
+def test_modal_damping_figure_from_fit_points(tmp_path):
+    """Two free lengths on the modal model; the model zeta is the contract's Rayleigh formula."""
+    damping = pytest.importorskip("matcal.fit.damping")
+    from matcal.record import modal_series
+    from matcal.solid.damping import Rayleigh
+    pts = [damping.ModalPoint("Exp 1", 95.0, 0.0138, 0.0004, 2 * np.pi / 0.425, 14.9, 0.31),
+           damping.ModalPoint("Exp 2", 85.0, 0.0121, 0.0004, 2 * np.pi / 0.400, 15.8, 0.36)]
+    alpha, beta = 0.2, 1.0e-3
+    zm = damping.predicted_zeta(Rayleigh(alpha, beta), pts)
+    w = np.array([p.omega_rad_s for p in pts])
+    s = np.array([p.material_share for p in pts])
+    np.testing.assert_allclose(zm, alpha / (2 * w) + beta * s * w / 2, rtol=1e-9)
+    rec = decay_record()
+    rec["series"].update(modal_series(pts, zm))
+    page = write_report(rec, tmp_path)
+    assert (tmp_path / "modal_damping.png").exists()
+    assert rec["series"]["modal_points"]["label"] == ["Exp 1", "Exp 2"]
+    _check_page(page)

@@ -30,7 +30,8 @@ log = logging.getLogger(__name__)
 REPORT_NAME = "report.html"
 #: every PNG the report may write, in page order.
 FIGURE_NAMES = ("overlay.png", "centerline.png", "residual.png", "decay.png",
-                "log_decrement.png", "backbone.png", "budget.png", "diagnosis.png")
+                "log_decrement.png", "backbone.png", "modal_damping.png", "budget.png",
+                "diagnosis.png")
 
 _PARAM_TEXT = {"E": "Young's modulus E", "alpha": "Rayleigh mass-proportional damping α",
                "beta": "Rayleigh stiffness-proportional damping β",
@@ -226,6 +227,11 @@ def _decay_figures(record, s, out):
                                                      bb["damping_ratio"], out / "backbone.png",
                                                      unit=unit),
                      "Frequency and damping ratio cycle by cycle, against amplitude."))
+    mp = s.get("modal_points")
+    if isinstance(mp, Mapping) and mp.get("zeta"):
+        figs.append(("Modal damping", plots.plot_modal_damping(mp, out / "modal_damping.png"),
+                     "Each decay's damping ratio at its frequency, and what the fitted damping "
+                     "model predicts there through the prestressed modal model."))
     return figs
 
 

@@ -25,7 +25,8 @@ from typing import Mapping, Sequence
 import numpy as np
 
 __all__ = ["mm_to_px", "plot_overlay", "plot_centerlines", "plot_residual", "plot_decay",
-           "plot_log_decrement", "plot_backbone", "plot_budget", "plot_diagnosis",
+           "plot_log_decrement", "plot_backbone", "plot_modal_damping", "plot_budget",
+           "plot_diagnosis",
            "envelope_curve", "COLORS"]
 
 #: one colour per role, used by every figure.
@@ -337,6 +338,40 @@ def plot_backbone(amplitude, frequency_hz, damping_ratio, path, unit: str = "mm"
                       color=COLORS["envelope"])
         ax[0, 1].set(xlabel=_label("amplitude", unit), ylabel="damping ratio ζ")
         fig.suptitle(title)
+        return _save(fig, path)
+
+
+def plot_modal_damping(points: Mapping, path,
+                       title: str = "Modal damping: measured and model ζ of each decay") -> Path:
+    """Measured ζ (±1σ) of each decay against its frequency, with the fitted model's ζ.
+
+    Parameters
+    ----------
+    points : dict
+        ``omega_rad_s``, ``zeta``, ``zeta_stderr``, optional ``zeta_model``,
+        ``label``, ``free_length_mm`` (lists of equal length).
+    """
+    f = np.asarray(points["omega_rad_s"], float) / (2 * np.pi)
+    z = np.asarray(points["zeta"], float)
+    se = np.asarray(points.get("zeta_stderr") or np.zeros_like(z), float)
+    with _rc():
+        fig, ax = _figure(6.0, 3.4)
+        ax = ax[0, 0]
+        ax.errorbar(f, z, yerr=se, fmt="o", ms=5, capsize=3, color=COLORS["measured"],
+                    label="measured ±1σ")
+        if points.get("zeta_model") is not None:
+            ax.plot(f, np.asarray(points["zeta_model"], float), "x", ms=9, mew=2,
+                    color=COLORS["model"], label="fitted model")
+        labels = points.get("label") or [""] * len(f)
+        lengths = points.get("free_length_mm") or [None] * len(f)
+        for fi, zi, lab, L in zip(f, z, labels, lengths):
+            text = lab or (f"{L:g} mm" if L else "")
+            if L and lab and f"{L:g}" not in lab:
+                text = f"{lab} ({L:g} mm)"
+            ax.annotate(text, (fi, zi), xytext=(6, 6), textcoords="offset points", fontsize=7)
+        ax.set(xlabel="frequency (Hz)", ylabel="damping ratio ζ", title=title)
+        ax.margins(x=0.2, y=0.15)
+        ax.legend(loc="best")
         return _save(fig, path)
 
 
