@@ -28,6 +28,17 @@ def test_sag_png_with_effects(tmp_path, capsys):
     assert tip[1] < -30.0 and 0 < tip[0] < 88.3              # a heavy-elastica droop
 
 
+def test_strip_depth_option_is_parallax(tmp_path):
+    out = tmp_path / "p.png"
+    assert main(["synth", "sag", SAG, "--E", "1e6", "--out", str(out), "--strip-depth-mm", "8",
+                 "--distance-mm", "400", *SMALL]) == 0
+    d = json.loads((tmp_path / "p.png.truth.json").read_text())
+    assert d["scale"]["strip_depth_mm"] == 8.0
+    assert d["scale"]["parallax_factor"] == pytest.approx(400 / 392)
+    assert main(["synth", "sag", SAG, "--E", "1e6", "--out", str(tmp_path / "q.png"),
+                 "--strip-depth-mm", "8", "--effect", "parallax=1.01", *SMALL]) != 0
+
+
 def test_sag_clamp_rotation_turns_the_root(tmp_path):
     roots = {}
     for rot in (0.0, -5.0):

@@ -39,6 +39,9 @@ def register(sub) -> None:
                    help="scale at the paper (default: frame the specimen)")
     p.add_argument("--size", default="1280x720", metavar="WxH", help="image size, px")
     p.add_argument("--distance-mm", type=float, default=400.0, help="camera to paper, mm")
+    p.add_argument("--strip-depth-mm", type=float, default=None,
+                   help="strip/clamp plane this far in front of the paper, mm "
+                        "(the physical form of --effect parallax=FACTOR)")
     p.add_argument("--look", choices=("opaque", "translucent"), default=None,
                    help="strip look (default from the material name)")
     p.add_argument("--shutter-s", type=float, default=None, help="exposure time, s")
@@ -128,21 +131,25 @@ def run(args) -> int:
     check_writable(truth_path(args.out), args.force)
     eff = parse_effects(args.effect)
     _, scene, _ = prepare_scene(spec, None, eff, None)
+    if args.strip_depth_mm is not None:
+        if "parallax" in eff:
+            raise InputError("give --strip-depth-mm or --effect parallax=..., not both")
+        scene = scene.replace(strip_depth_mm=args.strip_depth_mm)
     cam = _camera(args, spec, scene)
     opts = _options(args)
     if args.test == "sag":
         centerline, _ = _sag_shape(spec, args.E, eff)
         tr = render_sag(spec, centerline, args.out, camera=cam, effects=eff, seed=args.seed,
-                        options=opts, fps=args.fps or 30.0, duration_s=args.duration or 1.0,
+                        options=opts, scene=scene, fps=args.fps or 30.0, duration_s=args.duration or 1.0,
                         force=args.force)
     else:
-        tr = _decay(args, spec, eff, cam, opts, decay_from_solid, render_decay)
+        tr = _decay(args, spec, eff, cam, opts, scene, decay_from_solid, render_decay)
     n = tr.data["frames"]["count"]
     print(f"wrote {args.out} ({n} frame{'s' if n != 1 else ''}) and {tr.truth_path}")
     return 0
 
 
-def _decay(args, spec, eff, cam, opts, decay_from_solid, render_decay):
+def _decay(args, spec, eff, cam, opts, scene, decay_from_solid, render_decay):
     if "creep" in eff:
         raise InputError("effect creep lives in a sag video, not in a decay")
     if args.zeta is not None and args.rayleigh is not None:
@@ -163,5 +170,6 @@ def _decay(args, spec, eff, cam, opts, decay_from_solid, render_decay):
                            rayleigh=tuple(args.rayleigh) if args.rayleigh else None,
                            n_modes=args.modes, effects=eff, kappa0_per_m=kappa0)
     return render_decay(spec, mot.t_s, mot.centerlines_mm, args.out, fps=fps,
-                        camera=cam, effects=eff, seed=args.seed, options=opts, force=args.force,
+                        camera=cam, effects=eff, seed=args.seed, options=opts, scene=scene,
+                        force=args.force,
                         extra_truth={"motion": mot.info})
