@@ -39,6 +39,23 @@ def test_strip_depth_option_is_parallax(tmp_path):
                  "--strip-depth-mm", "8", "--effect", "parallax=1.01", *SMALL]) != 0
 
 
+def test_sag_creep_video_from_the_solid(tmp_path):
+    """Creep: each frame is the solid's sag at E/(1 + rate t) (checked at the last frame)."""
+    from matcal.solid import StripModel, solve_static
+    from matcal.specimen import load_specimen
+
+    out = tmp_path / "c.mkv"
+    assert main(["synth", "sag", SAG, "--E", "1e6", "--out", str(out), "--effect", "creep=0.05",
+                 "--fps", "5", "--duration", "2", *SMALL]) == 0
+    d = json.loads((tmp_path / "c.mkv.truth.json").read_text())
+    tip = np.asarray(d["tip_mm"])
+    assert len(tip) == 10 and np.all(np.diff(tip[:, 1]) < 0)
+    st = solve_static(StripModel.from_specimen(load_specimen(SAG)), 1e6 / (1 + 0.05 * 1.8))
+    assert np.allclose(tip[-1], st.tip_mm, atol=1e-3)
+    assert main(["synth", "sag", SAG, "--E", "1e6", "--out", str(tmp_path / "c.png"),
+                 "--effect", "creep=0.05", *SMALL]) != 0
+
+
 def test_sag_clamp_rotation_turns_the_root(tmp_path):
     roots = {}
     for rot in (0.0, -5.0):

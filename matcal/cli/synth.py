@@ -115,6 +115,37 @@ def _sag_shape(spec, E, eff):
     return _rotate(st.centerline_mm, rot), st
 
 
+def _creep_shapes(spec, args, eff, max_solves: int = 16):
+    """Sag shapes of a creeping strip: compliance 1/E grows as ``1 + creep*t``.
+
+    Solved at up to ``max_solves`` instants with warm starts, linear in time
+    between them; (frames, n, 2) mm.
+    """
+    from ..solid import StripModel, solve_static
+
+    fps, duration = args.fps or 30.0, args.duration or 1.0
+    if not (fps > 0 and duration > 0):
+        raise InputError("--fps and --duration must be > 0")
+    if str(args.out).lower().endswith((".png", ".jpg", ".jpeg")):
+        raise InputError("effect creep needs a video output (.mp4/.mkv/.avi or a directory)")
+    t = np.arange(max(1, int(round(duration * fps)))) / fps
+    knots = np.linspace(t[0], t[-1], min(len(t), max_solves))
+    kappa0, rot = _shape_effects(eff)
+    model = StripModel.from_specimen(spec, kappa0_per_m=kappa0)
+    shapes, st = [], None
+    for tk in knots:
+        st = solve_static(model, args.E / (1.0 + eff["creep"] * tk), gravity_angle_rad=-rot, warm=st)
+        shapes.append(_rotate(st.centerline_mm, rot))
+    shapes = np.asarray(shapes)
+    if len(knots) == 1:
+        return shapes
+    out = np.empty((len(t),) + shapes.shape[1:])
+    for j in range(shapes.shape[1]):
+        for k in range(2):
+            out[:, j, k] = np.interp(t, knots, shapes[:, j, k])
+    return out
+
+
 def run(args) -> int:
     from ..atomic import check_writable
     from ..specimen import load_specimen
@@ -139,6 +170,8 @@ def run(args) -> int:
     opts = _options(args)
     if args.test == "sag":
         centerline, _ = _sag_shape(spec, args.E, eff)
+        if "creep" in eff:
+            centerline = _creep_shapes(spec, args, eff)
         tr = render_sag(spec, centerline, args.out, camera=cam, effects=eff, seed=args.seed,
                         options=opts, scene=scene, fps=args.fps or 30.0, duration_s=args.duration or 1.0,
                         force=args.force)

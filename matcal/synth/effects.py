@@ -11,7 +11,7 @@ gravity_tilt        deg     image    paper turned by VALUE relative to true vert
 air_drag            1/mm    motion   modal term ``c_d |q'| q'`` (q: tip mm)
 coulomb_friction    mm/s^2  motion   modal term ``mu sign(q')``
 second_mode         1       motion   initial mode-2 amplitude / mode-1 amplitude
-creep               1/s     motion   sag video: tangent angles grow as ``1 + VALUE t``
+creep               1/s     motion   sag video: compliance grows as ``1 + VALUE t``
 initial_curvature   1/mm    shape    recorded only: pass the deformed centerline
 clamp_rotation      deg     shape    recorded only: pass the deformed centerline
 =================== ======= ======== ==============================================
@@ -51,7 +51,7 @@ EFFECTS: dict[str, EffectInfo] = {
     "air_drag": EffectInfo("1/mm", "motion", 0.0, 10.0, "quadratic drag c_d|q'|q'"),
     "coulomb_friction": EffectInfo("mm/s^2", "motion", 0.0, 1e5, "dry friction mu sign(q')"),
     "second_mode": EffectInfo("1", "motion", -2.0, 2.0, "initial mode-2/mode-1 ratio"),
-    "creep": EffectInfo("1/s", "motion", 0.0, 1.0, "sag grows as 1 + VALUE t"),
+    "creep": EffectInfo("1/s", "motion", 0.0, 1.0, "compliance grows as 1 + VALUE t"),
     "initial_curvature": EffectInfo("1/mm", "shape", -1.0, 1.0, "recorded; pass the shape"),
     "clamp_rotation": EffectInfo("deg", "shape", -45.0, 45.0, "recorded; pass the shape"),
 }

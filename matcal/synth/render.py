@@ -556,9 +556,13 @@ def render_sag(spec, centerline_mm, out_path, camera: SynthCamera | None = None,
     camera : SynthCamera, optional
         Default: :func:`default_camera` framing the specimen.
     effects : list of "NAME=VALUE" or dict, optional
-        Image effects (``parallax``, ``gravity_tilt``), ``creep`` (video: the
-        sag grows as ``1 + creep*t``, arc length kept) and recorded-only shape
-        effects. Motion-only effects are an error here.
+        Image effects (``parallax``, ``gravity_tilt``), ``creep`` and
+        recorded-only shape effects. Motion-only effects are an error here.
+        ``creep`` means the compliance grows as ``1 + creep*t``; with one
+        centerline it is approximated by scaling the tangent angles by
+        ``1 + creep*t`` (exact for small deflections, arc length kept); with
+        a stack of centerlines (e.g. from the solid at E/(1 + creep*t), as
+        ``matcal synth`` does) it is only recorded.
     seed : int
         Seeds paper texture and sensor noise (same seed -> same pixels).
     options : RenderOptions, optional
@@ -590,8 +594,6 @@ def render_sag(spec, centerline_mm, out_path, camera: SynthCamera | None = None,
         c = np.repeat(c, nf, axis=0)
         if "creep" in eff:
             c = np.stack([apply_creep(c[0], 1.0 + eff["creep"] * t) for t in t_s])
-    elif "creep" in eff:
-        raise InputError("give either a creep rate or a centerline per frame, not both")
     if len(c) != nf:
         raise InputError(f"centerline_mm has {len(c)} shapes for {nf} frames")
     composer = _Composer(spec, camera, scene, opts, seed)
