@@ -96,7 +96,7 @@ def test_parallax_scale_is_visible(measured):
 
 def test_strip_leaving_the_frame(tmp_path):
     spec = load_specimen(SPECIMENS / "moldstar30_sag.toml")
-    cam = default_camera(spec, width_px=800, height_px=450)
+    cam = default_camera(spec, width_px=720, height_px=405)
     u, v = cam.look_at_mm
     cam = cam.replace(look_at_mm=(u - 95.0, v))          # tip out of the picture
     out = tmp_path / "cut.png"
@@ -108,7 +108,7 @@ def test_strip_leaving_the_frame(tmp_path):
 
 def test_no_strip(tmp_path):
     spec = load_specimen(SPECIMENS / "moldstar30_sag.toml")
-    cam = default_camera(spec, width_px=800, height_px=450)
+    cam = default_camera(spec, width_px=720, height_px=405)
     out = tmp_path / "s.png"
     render_sag(spec, _sag_shape(spec, 50.0), out, camera=cam,
                options=RenderOptions(strip_bgr=(226.0, 232.0, 236.0), strip_alpha=0.02))

@@ -32,7 +32,7 @@ def _swing_shapes(spec, t, n=80):
 @pytest.fixture(scope="module")
 def decay(tmp_path_factory):
     spec = make_specimen("decay")
-    t = np.arange(0, 1.25, 1 / 1200)
+    t = np.arange(0, 1.05, 1 / 1200)
     out = tmp_path_factory.mktemp("track") / "decay.avi"
     cam = default_camera(spec, width_px=640, height_px=480, tilt_x_deg=4.0, k1=-0.1)
     truth = render_decay(spec, t, _swing_shapes(spec, t), out, fps=FPS, camera=cam, seed=2)

@@ -30,8 +30,7 @@ import numpy as np
 
 from ..errors import InputError, MeasurementError
 from .io import MediaReader, open_media
-from .strip import (_fit_line, _ink_direction, _measure_at, _sample, _tip, lab_axes,
-                    measure_strip)
+from .strip import _edges_rims, _fit_line, _ink_direction, lab_axes, measure_strip
 
 __all__ = ["track_tip", "save_trace", "TipTracker"]
 
@@ -58,7 +57,7 @@ class TipTracker:
         Arc lengths (mm from the clamp edge) whose lateral position is also read.
     """
 
-    def __init__(self, image, camera, spec, stations_mm=None):
+    def __init__(self, image, camera, spec, stations_mm=None, reach_w: float = 8.0):
         import cv2
         self.camera, self.spec = camera, spec
         m = measure_strip(image, camera, spec)
@@ -70,7 +69,7 @@ class TipTracker:
         img = image.astype(np.float32)
         paper = cv2.morphologyEx(img, cv2.MORPH_CLOSE,
                                  cv2.getStructuringElement(cv2.MORPH_RECT, (k, k)))
-        self.paper = cv2.GaussianBlur(paper, (0, 0), k / 4.0) + 1.0
+        self.paper = np.ascontiguousarray(cv2.GaussianBlur(paper, (0, 0), k / 4.0) + 1.0)
         D = 1.0 - (img + 1.0) / self.paper
         self.ink = _ink_direction(D, img, paper).astype(np.float32)
         self.origin_mm = camera.px_to_mm(m.origin_px[None])[0]
@@ -80,7 +79,7 @@ class TipTracker:
         self.state = _State(tip=m.tip_px.copy(), vel=np.zeros(2), t=t / np.linalg.norm(t))
         self.con0 = None
         self.stations = self._setup_stations(m, stations_mm)
-        self.half = int(np.ceil(3.5 * self.w + 6))
+        self.reach = float(reach_w)
 
     def _setup_stations(self, m, stations_mm):
         if not stations_mm:
@@ -97,62 +96,93 @@ class TipTracker:
         return out
 
     # ------------------------------------------------------------ per frame
-    def _window(self, image, centre, half):
-        h, w = image.shape[:2]
-        x0 = int(np.clip(round(centre[0]) - half, 0, w - 1))
-        y0 = int(np.clip(round(centre[1]) - half, 0, h - 1))
-        x1 = int(np.clip(round(centre[0]) + half + 1, 1, w))
-        y1 = int(np.clip(round(centre[1]) + half + 1, 1, h))
-        sub = image[y0:y1, x0:x1].astype(np.float32)
-        D = 1.0 - (sub + 1.0) / self.paper[y0:y1, x0:x1]
+    def _E_at(self, image, pts):
+        """Ink-free darkness at sub-pixel points (..., 2) px (bilinear image, then E)."""
+        import cv2
+        m = np.ascontiguousarray(pts.reshape(-1, 1, 2), dtype=np.float32)
+        img = cv2.remap(image, m[..., 0], m[..., 1], cv2.INTER_LINEAR,
+                        borderMode=cv2.BORDER_REPLICATE).astype(np.float32)
+        pap = cv2.remap(self.paper, m[..., 0], m[..., 1], cv2.INTER_LINEAR,
+                        borderMode=cv2.BORDER_REPLICATE)
+        D = 1.0 - (img + 1.0) / pap
         perp = D - (D @ self.ink)[..., None] * self.ink
-        return np.sqrt(np.sum(perp * perp, axis=2)), np.array([x0, y0], float)
+        return np.sqrt(np.sum(perp * perp, axis=-1)).reshape(pts.shape[:-1])
 
-    def _locate(self, image, pred, t, half):
-        """Tip (px), tangent and quality in a window around ``pred``; None if lost."""
-        E, off = self._window(image, pred, half)
-        cs, cons = [], []
-        for k in (3.0, 2.5, 2.0, 1.5, 1.0):
-            p = pred - k * self.w * t - off
-            st = _measure_at(E, p, t, self.w, self.look)
-            if st is None or not (0.6 < st.width / self.w < 1.5) or st.contrast <= 0:
-                continue
-            cs.append(st.c)
-            cons.append(st.contrast)
-        if len(cs) < 3:
+    def _profiles(self, image, P, t):
+        """E across the strip at stations P (m, 2) (normal to t), averaged over 5 px along."""
+        n = np.array([-t[1], t[0]])
+        o = np.arange(-1.6 * self.w, 1.6 * self.w + 0.125, 0.25)
+        along = np.arange(-2.0, 2.5, 1.0)
+        pts = (P[:, None, None, :] + along[None, :, None, None] * t
+               + o[None, None, :, None] * n)
+        return o, self._E_at(image, pts).mean(axis=1)
+
+    def _centres(self, image, P, t):
+        """Band centres (m, 2), valid (m,), contrast (m,) at stations P across direction t."""
+        o, V = self._profiles(image, P, t)
+        if self.look == "opaque":
+            lo, hi, con = _edges_opaque_batch(o, V, self.w)
+        else:
+            r = [_edges_rims(o, v, self.w) for v in V]
+            lo = np.array([x[0] if x else np.nan for x in r])
+            hi = np.array([x[1] if x else np.nan for x in r])
+            con = np.array([x[2] if x else np.nan for x in r])
+        wid = hi - lo
+        ok = np.isfinite(wid) & (wid > 0.6 * self.w) & (wid < 1.5 * self.w) & (con > 0)
+        n = np.array([-t[1], t[0]])
+        return P + (0.5 * (lo + hi))[:, None] * n, ok, con
+
+    def _end(self, image, c, d):
+        """Tip along d from the centre point c near the end (half level / end rim)."""
+        n = np.array([-d[1], d[0]])
+        o = np.arange(-1.0 * self.w, 3.0 * self.w, 0.25)
+        lat = np.linspace(-0.3, 0.3, 5) * self.w
+        pts = c + o[None, :, None] * d + lat[:, None, None] * n
+        v = self._E_at(image, pts).mean(axis=0)
+        inner, outer = np.median(v[o < 0]), np.median(v[o > 2.2 * self.w])
+        if self.look == "opaque":
+            half = 0.5 * (inner + outer)
+            k = np.nonzero((o > 0) & (v < half))[0]
+            if len(k) == 0 or inner - outer <= 0:
+                return None
+            k = k[0]
+            return c + (o[k - 1] + 0.25 * (v[k - 1] - half) / (v[k - 1] - v[k])) * d
+        sel = o > -0.3 * self.w
+        k = np.nonzero(sel)[0][np.argmax(v[sel])]
+        win = slice(max(k - 6, 0), k + 7)
+        wv = np.maximum(v[win] - outer, 0.0)
+        return c + (float(o[win] @ wv / wv.sum()) if wv.sum() > 0 else o[k]) * d
+
+    def _locate(self, image, pred, t):
+        """Tip (px), tangent and quality around the predicted tip; None if lost."""
+        ks = np.arange(self.reach, 0.99, -0.5)
+        P = pred - (ks * self.w)[:, None] * t
+        cs, ok, con = self._centres(image, P, t)
+        if ok.sum() < max(3, len(ks) // 2):
             return None
-        c, d = _fit_line(np.array(cs))
+        c, d = _fit_line(cs[ok])
         d = d if d @ t > 0 else -d
-        last = np.array(cs[-1])
-        # re-centre the last station on the fitted line, then find the end edge
-        from .strip import _Station
-        a = (last - c) @ d
-        st = _Station(c=c + a * d, t=d, left=last, right=last, width=self.w, contrast=cons[-1])
-        try:
-            tip = _tip(E, st, self.w, self.look)
-        except MeasurementError:
+        last = cs[ok][-1]
+        tip = self._end(image, c + ((last - c) @ d) * d, d)
+        if tip is None or not np.all(np.isfinite(tip)):
             return None
-        if not np.all(np.isfinite(tip)):
-            return None
-        con = float(np.median(cons))
+        cm = float(np.median(con[ok]))
         if self.con0 is None:
-            self.con0 = con
-        q = len(cs) / 5.0 * min(con / self.con0, 1.0)
-        return tip + off, d, q
+            self.con0 = cm
+        return tip, d, ok.sum() / len(ks) * min(cm / self.con0, 1.0)
 
     def _stations_at(self, image):
         """Band centre of each station on its first-frame normal line (followed frame to frame)."""
         vals = []
         for j, (s, p0, t) in enumerate(self.stations):
-            p = self._st_pos[j]
+            p, ok = self._st_pos[j], False
+            n = np.array([-t[1], t[0]])
             for _ in range(2):                    # measure, then re-centre once
-                E, off = self._window(image, p, int(np.ceil(2.5 * self.w + 4)))
-                st = _measure_at(E, p - off, t, self.w, self.look)
-                if st is None:
+                c, good, _ = self._centres(image, p[None], t)
+                ok = bool(good[0])
+                if not ok:
                     break
-                n = np.array([-t[1], t[0]])
-                p = p0 + ((st.c + off - p0) @ n) * n      # stay on the station's normal
-            ok = st is not None and 0.6 < st.width / self.w < 1.5
+                p = p0 + ((c[0] - p0) @ n) * n    # stay on the station's normal
             vals.append(p if ok else np.full(2, np.nan))
             if ok:
                 self._st_pos[j] = p
@@ -167,17 +197,38 @@ class TipTracker:
         """Tip of one frame -> (tip px (2,), quality, station px list)."""
         s = self.state
         pred = s.tip + s.vel
-        r = self._locate(image, pred, s.t, self.half)
+        r = self._locate(image, pred, s.t)
         if r is None:                         # lost: search wider around the last tip
-            r = self._locate(image, s.tip, s.t, 2 * self.half)
+            r = self._locate(image, s.tip, s.t)
         if r is None:
             s.vel = np.zeros(2)
             return np.full(2, np.nan), 0.0, self._stations_at(image)
         if np.hypot(*(r[0] - pred)) > 0.2 * self.w:   # prediction was off: re-centre once
-            r = self._locate(image, r[0], r[1], self.half) or r
+            r = self._locate(image, r[0], r[1]) or r
         tip, t, q = r
         s.vel, s.tip, s.t = tip - s.tip, tip, t
         return tip, q, self._stations_at(image)
+
+
+def _edges_opaque_batch(o, V, w):
+    """Half-level crossings of plateau profiles V (m, n_o) -> left, right, contrast (m,)."""
+    inner = np.median(V[:, np.abs(o) < 0.25 * w], axis=1)
+    outer = np.median(V[:, np.abs(o) > 0.8 * w], axis=1)
+    half = 0.5 * (inner + outer)
+    above = V > half[:, None]
+    c0 = int(np.argmin(np.abs(o)))
+    idx = np.arange(len(o))
+    below_l = np.where(~above & (idx < c0), idx, -1).max(axis=1)
+    below_r = np.where(~above & (idx > c0), idx, len(o)).min(axis=1)
+    ok = above[:, c0] & (below_l >= 0) & (below_r < len(o))
+    kl, kr = np.clip(below_l, 0, len(o) - 2), np.clip(below_r, 1, len(o) - 1)
+    r = np.arange(len(V))
+    step = o[1] - o[0]
+    fl = (V[r, kl + 1] - half) / (V[r, kl + 1] - V[r, kl] + 1e-12)
+    fr = (V[r, kr - 1] - half) / (V[r, kr - 1] - V[r, kr] + 1e-12)
+    lo = np.where(ok, o[kl + 1] - fl * step, np.nan)
+    hi = np.where(ok, o[kr - 1] + fr * step, np.nan)
+    return lo, hi, inner - outer
 
 
 def _reader(media) -> MediaReader:
