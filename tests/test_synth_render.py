@@ -286,6 +286,9 @@ def test_motion_blur_spreads_over_shutter_travel(tmp_path):
     var_expect = (travel_px ** 2 + width_px ** 2) / 12          # box (*) box
     var = np.sum(prof * (x - centroid) ** 2) / np.sum(prof)
     assert var == pytest.approx(var_expect, rel=0.03)
+    # exposure-mean tip at the vertical instant: mean of L (sin a, -cos a), |a| <= d
+    d = v * shutter / 2 / L
+    assert np.allclose(tr.data["tip_exposure_mean_mm"][2], [0.0, -L * np.sin(d) / d], atol=1e-4)
 
 
 def test_sag_creep_video_drifts_and_keeps_length(tmp_path):

@@ -676,7 +676,12 @@ def render_decay(spec, t_s, centerlines_mm, out_path, fps: float = 60.0,
 
     composer = _Composer(spec, camera, scene, opts, seed)
     writer = _Writer(out, fps, opts, (camera.width_px, camera.height_px), nf)
-    extra = {"motion_t0_s": float(t[0]), "blur_subframes": nsub, **(extra_truth or {})}
+    tip_sub = np.stack([c[:, -1, k] for k in range(2)], axis=-1)          # (nt, 2)
+    t_sub = t[0] + tv[:, None] + offs[None, :] * opts.shutter_s           # (nf, nsub)
+    tip_mean = np.stack([np.interp(np.clip(t_sub, t[0], t[-1]), t, tip_sub[:, k]).mean(axis=1)
+                         for k in range(2)], axis=-1)
+    extra = {"motion_t0_s": float(t[0]), "blur_subframes": nsub,
+             "tip_exposure_mean_mm": _r(tip_mean), **(extra_truth or {})}
     truth = _build_truth("decay", spec, camera, scene, opts, eff, seed, out, writer.kind, fps,
                          tv, frames_c, extra)
     _run_frames(composer, writer, subs(), force)
