@@ -4,6 +4,7 @@
     python benchmarks/diagnose.py --thesis   # only the figures of docs/closing-the-loop.md
     python benchmarks/diagnose.py --cost     # only the cost ratio
     python benchmarks/diagnose.py --alarms   # only the false-alarm rates (20 seeds each)
+    python benchmarks/diagnose.py --effects  # the injected-effect table
 
 Prints figures and ratios; asserts nothing (the tests do that).
 """
@@ -133,13 +134,57 @@ def alarms(n=20):
     print(f"decay (60 fps, 8 s, 0.05 mm noise): {c}/{n} claimed")
 
 
+def effects_table():
+    """Each effect injected and not declared: what the diagnosis finds (centerline / trace level)."""
+    from matcal.diagnose import diagnose_decay, diagnose_sag
+    from matcal.fit.geometry import rotate
+    from test_diagnose_decay import ZETA, decay_trace
+    from test_fit_modulus import make_specimen, measure, truth_sag
+
+    spec = make_specimen("sag")
+    s, xy = truth_sag(spec, 1.0e6)
+    sag_cases = {
+        "clean": (s, xy, None),
+        "parallax 1.03": (s, xy * 1.03, 1.03),
+        "gravity_tilt 2 deg": (s, rotate(xy, math.radians(2.0)), 2.0),
+        "clamp_rotation k = 0.5 N m/rad/m": (*truth_sag(spec, 1.0e6, clamp_k=0.5), None),
+        "initial_curvature 0.002/mm": (*truth_sag(spec, 1.0e6, kappa0_per_mm=0.002), 0.002),
+        "thickness taper 30 % (not in vocabulary)": (*truth_sag(spec, 1.0e6, taper=0.3), None),
+    }
+    print("\n== sag, E = 1 MPa, 0.05 mm noise, rod forward model ==")
+    print("| injected | found (value +- stderr, dBIC, confidence) | E before | E after | "
+          "rms before / after mm | noise floor mm | unexplained |")
+    for name, (ss, cc, _) in sag_cases.items():
+        d = diagnose_sag(measure(ss, cc, noise=0.05, seed=11, every=2), spec, model="rod")
+        found = "; ".join(f"{e.name} {e.value:.4g} +- {e.stderr:.2g} {e.unit}, {e.delta_bic:.0f}, "
+                          f"{e.extra['confidence']}" for e in d.effects) or "none"
+        print(f"| {name} | {found} | {100 * (d.before.params['E'] / 1e6 - 1):+.2f} % | "
+              f"{100 * (d.after.params['E'] / 1e6 - 1):+.2f} % | {d.before.rms:.3f} / "
+              f"{d.after.rms:.3f} | {d.structure_after.noise_floor:.3f} | "
+              f"{d.unexplained_structure} |")
+    print(f"\n== decay, f = 2.4 Hz, zeta = {ZETA}, 11.5 mm release, 60 fps, 8 s, 0.05 mm noise ==")
+    print("| injected | found | zeta before | zeta after | rms before / after mm | unexplained |")
+    for name, kw in (("clean", {}), ("air_drag c_d = 0.004/mm", {"cd": 0.004}),
+                     ("coulomb_friction 15 mm/s^2", {"mu": 15.0}),
+                     ("second_mode ratio 0.05", {"r2": 0.05})):
+        d = diagnose_decay(*decay_trace(**kw, seed=4))
+        found = "; ".join(f"{e.name} {e.value:.4g} +- {e.stderr:.2g} {e.unit}, {e.delta_bic:.0f}"
+                          for e in d.effects) or "none"
+        zb, za = d.before.summary["damping_ratio"], d.after.summary["damping_ratio"]
+        print(f"| {name} | {found} | {100 * (zb / ZETA - 1):+.1f} % | {100 * (za / ZETA - 1):+.1f} % "
+              f"| {d.before.rms:.3f} / {d.after.rms:.3f} | {d.unexplained_structure} |")
+
+
 def main():
     ap = argparse.ArgumentParser()
+    ap.add_argument("--effects", action="store_true")
     ap.add_argument("--thesis", action="store_true")
     ap.add_argument("--cost", action="store_true")
     ap.add_argument("--alarms", action="store_true")
     a = ap.parse_args()
-    every = not (a.thesis or a.cost or a.alarms)
+    every = not (a.thesis or a.cost or a.alarms or a.effects)
+    if a.effects or every:
+        effects_table()
     if a.thesis or every:
         thesis()
     if a.cost or every:
