@@ -93,3 +93,17 @@ def test_nuisances_within_2pct(tmp_path, extra):
     assert main(["fit-modulus", str(p), "--specimen", str(SAG), "--out", str(out)]) == 0
     rec = json.loads((out / "calibration.json").read_text())
     assert rec["parameters"]["E"]["value"] == pytest.approx(1.0e6, rel=0.02)
+
+
+@pytest.mark.slow
+def test_creep_video_frames_jointly(tmp_path):
+    p = tmp_path / "creep.mp4"
+    _render(p, 1.0e6, "--duration", "4", "--fps", "10", "--effect", "creep=0.01")
+    out = tmp_path / "cal"
+    assert main(["fit-modulus", str(p), "--specimen", str(SAG), "--out", str(out),
+                 "--frames", "6"]) == 0
+    rec = json.loads((out / "calibration.json").read_text())
+    assert rec["fit"]["n_frames"] == 6
+    assert [e["name"] for e in rec["diagnosis"]["effects"]][:1] == ["creep"]
+    assert rec["parameters"]["E"]["value"] == pytest.approx(1.0e6, rel=0.02)
+    assert abs(rec["diagnosis"]["before"]["parameters"]["E"] / 1e6 - 1) > 0.03

@@ -92,3 +92,20 @@ def test_false_alarm_rate_clean_decay():
         t, x = decay_trace(seed=300 + seed)
         claims += bool(diagnose_decay(t, x).effects)
     assert claims <= 1, claims
+
+
+def test_diagnose_prestress_record_block():
+    from conftest import SPECIMENS
+    from matcal.diagnose import diagnose_prestress
+    from matcal.specimen import load_specimen
+    spec = load_specimen(SPECIMENS / "moldstar30_decay95.toml")
+    d = diagnose_prestress(spec, 1.0e6, 0.425, 0.425 * 0.01)
+    rec = d.to_record()
+    assert [e["name"] for e in rec["effects"]] == ["gravity_prestress"]
+    assert rec["before"]["parameters"]["period_error"] > 0.5
+    assert abs(rec["after"]["parameters"]["period_error"]) < 0.05
+    assert rec["unexplained_structure"] is False
+    # a period the bending-only model already matches: nothing to add
+    T_b = d.before.summary["period_s"]
+    d2 = diagnose_prestress(spec, 1.0e6, T_b, 0.01 * T_b)
+    assert d2.effects == () and not d2.unexplained_structure
