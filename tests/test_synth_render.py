@@ -370,3 +370,21 @@ def test_polygon_fill_area_is_unbiased():
             errs[kind].append((cov.sum() - w * h) / (2 * (w + h)))
     for kind, e in errs.items():
         assert abs(np.mean(e)) < 0.008 and np.std(e) < 0.01, (kind, np.mean(e), np.std(e))
+
+
+def test_lossless_and_lossy_containers(tmp_path):
+    """FFV1 (.mkv) decodes to exactly the PNG frames of the same seed; mp4v is lossy."""
+    spec = make_specimen("decay")
+    cam = default_camera(spec, width_px=320, height_px=240)
+    t, c = _swing(spec.geometry.free_length_mm, T=0.1, amp=8.0, omega=30.0)
+    for name in ("f", "f.mkv", "f.mp4"):
+        render_decay(spec, t, c, tmp_path / name, fps=30, camera=cam, seed=4)
+    ref = [cv2.imread(str(p)) for p in sorted((tmp_path / "f").glob("frame_*.png"))]
+    for name, bound in (("f.mkv", 0.0), ("f.mp4", 10.0)):
+        cap = cv2.VideoCapture(str(tmp_path / name))
+        rms = []
+        for r in ref:
+            ok, img = cap.read()
+            assert ok
+            rms.append(np.sqrt(np.mean((img.astype(float) - r) ** 2)))
+        assert max(rms) <= bound, (name, max(rms))
