@@ -112,6 +112,11 @@ def test_strip_band_width_equals_thickness_over_scale(tmp_path, tilt_deg, tol_px
     cols = np.arange(int(c_px[10, 0]), int(c_px[-5, 0]))
     rows = np.interp(cols, c_px[:, 0], c_px[:, 1]).round().astype(int)
     width_px = np.array([a[r - 15:r + 16, k].sum() for r, k in zip(rows, cols)])
+    # the band's centre in each column sits on the true pixel centerline
+    y_c = np.array([np.sum(a[r - 15:r + 16, k] * np.arange(r - 15, r + 16)) / a[r - 15:r + 16, k].sum()
+                    for r, k in zip(rows, cols)])
+    y_true = np.interp(cols, c_px[:, 0], c_px[:, 1])
+    assert np.median(np.abs(y_c - y_true)) < 0.01
     width_px = np.median(width_px[: len(width_px) // 10 * 10].reshape(-1, 10), axis=1)  # ink
     expect = spec.geometry.thickness_mm / tr.data["scale"]["mm_per_px_strip"]
     expect /= np.cos(np.deg2rad(tilt_deg))

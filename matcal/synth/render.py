@@ -301,6 +301,8 @@ def _dense(centerline: np.ndarray, step_mm: float = 0.2) -> np.ndarray:
     from scipy.interpolate import CubicSpline
 
     c = np.asarray(centerline, float)
+    keep = np.concatenate([[True], np.hypot(*np.diff(c, axis=0).T) > 1e-9])
+    c = c[keep]                                   # repeated points carry no direction
     s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(c, axis=0).T))])
     if len(c) < 4 or s[-1] <= 0:
         return c
