@@ -98,3 +98,13 @@ def test_truncated_video_and_empty_dir(tmp_path):
         open_media(tmp_path / "empty")
     with pytest.raises(InputError, match="no image matches"):
         open_media(str(tmp_path / "nothing*.png"))
+
+
+def test_mean_frame(tmp_path):
+    from matcal.video.io import mean_frame
+    p = tmp_path / "v.avi"
+    _write_video(p, 6)
+    frames = [f.image.astype(float) for f in open_media(p)]
+    m = mean_frame(open_media(p), max_frames=4)
+    assert m.dtype == np.uint8
+    assert np.abs(m - np.mean(frames[:4], axis=0)).max() <= 0.5 + 1e-9

@@ -144,22 +144,24 @@ class CameraModel:
 
 # ---------------------------------------------------------------- geometry helpers
 def _apply_h(H, p):
-    q = p @ H[:, :2].T + H[:, 2]
-    return q[:, :2] / q[:, 2:3]
+    x, y = p[:, 0], p[:, 1]
+    w = H[2, 0] * x + H[2, 1] * y + H[2, 2]
+    return np.column_stack([(H[0, 0] * x + H[0, 1] * y + H[0, 2]) / w,
+                            (H[1, 0] * x + H[1, 1] * y + H[1, 2]) / w])
 
 
 def _distort(p, k, c, r0):
     x = (p - c) / r0
-    r2 = np.sum(x * x, axis=1, keepdims=True)
+    r2 = (x[:, 0] * x[:, 0] + x[:, 1] * x[:, 1])[:, None]
     return c + r0 * x * (1.0 + k[0] * r2 + k[1] * r2 * r2)
 
 
 def _undistort(p, k, c, r0):
     """Invert the radial model by Newton on the radius."""
-    x = (p - c) / r0
-    rd = np.sqrt(np.sum(x * x, axis=1))
     if k[0] == 0 and k[1] == 0:
         return p.copy()
+    x = (p - c) / r0
+    rd = np.sqrt(x[:, 0] * x[:, 0] + x[:, 1] * x[:, 1])
     r = rd.copy()
     for _ in range(5):
         r2 = r * r
@@ -308,24 +310,32 @@ def _spectral_peak(patch, band, axis):
 
 
 def _refine_phase(T, f, origin):
-    """Frequency (fx, fy) and phase of a line family around ``origin`` (x, y) px."""
+    """Frequency (fx, fy) and phase of a line family around ``origin`` (x, y) px.
+
+    The frequency is refined by parabolic interpolation of the log power at
+    +-1 spectral bin in each axis, then the phase is the angle of the windowed
+    Fourier sum at that frequency (coordinates from ``origin``).
+    """
     h, w = T.shape
+    win = np.outer(np.hanning(h), np.hanning(w))
     yy, xx = np.mgrid[0:h, 0:w].astype(float)
     xx -= origin[0]
     yy -= origin[1]
-    win = np.outer(np.hanning(h), np.hanning(w))
-    best = None
-    for df in _refine_grid(f):
-        z = np.sum(T * win * np.exp(-2j * np.pi * (df[0] * xx + df[1] * yy)))
-        if best is None or abs(z) > abs(best[1]):
-            best = (df, z)
-    return best[0], float(np.angle(best[1]) / (2 * np.pi))
+    TW = T * win
+    d = 1.0 / np.array([w, h])
 
+    def fsum(fx, fy):
+        return np.sum(TW * np.exp(-2j * np.pi * (fx * xx + fy * yy)))
 
-def _refine_grid(f, n=7):
-    span = 0.02 * np.hypot(*f)
-    g = np.linspace(-span, span, n)
-    return [f + [a, b] for a in g for b in g]
+    f = np.asarray(f, float).copy()
+    for axis in (0, 1):
+        e = np.zeros(2)
+        e[axis] = d[axis]
+        lp = [np.log(abs(fsum(*(f + s * e))) ** 2 + 1e-30) for s in (-1, 0, 1)]
+        den = lp[0] - 2 * lp[1] + lp[2]
+        if den < 0:
+            f[axis] += e[axis] * float(np.clip(0.5 * (lp[0] - lp[2]) / den, -0.5, 0.5))
+    return f, float(np.angle(fsum(*f)) / (2 * np.pi))
 
 
 def _initial_affine(image, mask, pitch_px):
@@ -436,7 +446,7 @@ def _grow(p, xy, fam, seed, c, r0, size):
         sel = dist <= R
         idx, ok = _assign(p, xy[sel], fam[sel], c, r0)
         s = np.nonzero(sel)[0][ok]
-        s = s[::max(1, len(s) // 8000)]
+        s = s[::max(1, len(s) // 4000)]
         idx_s = np.round(_model_uv(p, xy[s], c, r0)[np.arange(len(s)), fam[s]])
         if len(s) < 50 or len(np.unique(fam[s])) < 2:
             raise MeasurementError("no graph-paper grid found (too few consistent line points)")
@@ -566,7 +576,7 @@ def calibrate_grid(image, pitch_mm: float = 1.0, major_every: int = 10,
     xy = np.vstack([s.xy for s in samples])
     amp = np.concatenate([s.amp for s in samples])
     fam = np.concatenate([np.full(len(s.xy), s.family) for s in samples])
-    thin = slice(None, None, max(1, len(xy) // 120000))
+    thin = slice(None, None, max(1, len(xy) // 60000))
     xy, amp, fam = xy[thin], amp[thin], fam[thin]
     if len(xy) < 200:
         raise MeasurementError("no graph-paper grid found (too few line points)")

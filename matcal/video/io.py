@@ -23,7 +23,7 @@ import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["Frame", "TimingReport", "MediaReader", "open_media", "IMAGE_SUFFIXES"]
+__all__ = ["Frame", "TimingReport", "MediaReader", "open_media", "mean_frame", "IMAGE_SUFFIXES"]
 
 log = logging.getLogger(__name__)
 
@@ -263,3 +263,27 @@ def open_media(path, fps: float | None = None) -> MediaReader:
     if p.suffix.lower() in IMAGE_SUFFIXES:
         return _open_images(p, [p], "image", seq_fps)
     return _open_video(p)
+
+
+def mean_frame(reader: MediaReader, max_frames: int = 30) -> np.ndarray:
+    """Average of the first ``max_frames`` frames (a still scene: sensor noise averaged).
+
+    Parameters
+    ----------
+    reader : MediaReader
+    max_frames : int
+
+    Returns
+    -------
+    (h, w, 3) ndarray, uint8
+        Streamed (one frame in memory at a time), rounded back to uint8.
+    """
+    acc, n = None, 0
+    for fr in reader:
+        if n >= max_frames:
+            break
+        acc = fr.image.astype(np.float64) if acc is None else acc + fr.image
+        n += 1
+    if acc is None:
+        raise InputError(f"no frame in {reader.path}")
+    return np.clip(np.rint(acc / n), 0, 255).astype(np.uint8)
