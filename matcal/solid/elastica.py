@@ -18,6 +18,8 @@ from scipy.integrate import solve_bvp
 
 __all__ = ["solve_elastica", "elastica_guess", "straight_coordinates"]
 
+_MAX_KAPPA = 400.0  # beyond this load number no predictor is attempted
+
 
 def solve_elastica(L: float, EI: float, q, P=(0.0, 0.0), kappa0: float = 0.0,
                    n: int = 41, tol: float = 1e-5):
@@ -37,7 +39,8 @@ def solve_elastica(L: float, EI: float, q, P=(0.0, 0.0), kappa0: float = 0.0,
     Returns
     -------
     scipy ``OdeSolution``-like callable ``sol(s) -> (4, m)`` rows
-    ``theta, theta', x, y`` (m), or None if the BVP solver failed.
+    ``theta, theta', x, y`` (m), or None if the BVP solver failed or the
+    load number ``(|q| L + |P|) L^2 / EI`` exceeds 400.
     """
     q, P = np.asarray(q, float), np.asarray(P, float)
     s = np.linspace(0.0, L, n)
@@ -46,6 +49,8 @@ def solve_elastica(L: float, EI: float, q, P=(0.0, 0.0), kappa0: float = 0.0,
     y[2], y[3] = _arc(s, kappa0)
     # continuation in the load: steps of at most ~8 in (|q| L + |P|) L^2 / EI
     kappa_eff = (np.linalg.norm(q) * L + np.linalg.norm(P)) * L ** 2 / EI
+    if not np.isfinite(kappa_eff) or kappa_eff > _MAX_KAPPA:
+        return None
     steps = max(1, int(np.ceil(kappa_eff / 8.0)))
     sol = None
     for k in range(1, steps + 1):
