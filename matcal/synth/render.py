@@ -1,13 +1,10 @@
 """Render synthetic sag photos/videos and decay videos with a ground-truth sidecar.
 
-The paper is drawn by inverse mapping: every sub-sample of every pixel is
-traced back through the lens (radial distortion inverted) onto the paper and
-the printed lines are evaluated there analytically (box-filtered line
-coverage), so the line positions are exact. The strip and the clamp are
-polygons in the lab frame, mapped to the strip plane (parallax) and through
-the lens, filled at ``strip_supersample`` x resolution and area-averaged.
-Motion blur averages the strip coverage over sub-frames of the exposure;
-light, paper texture, shot + read noise and encoding come last.
+The drawing primitives (paper by inverse mapping, strip/clamp polygon
+coverage, light, lens PSF) live in :mod:`matcal.synth.scene`; this module
+composes them into frames: the static paper once, then per frame the strip
+coverage averaged over the exposure sub-frames (motion blur), the clamp,
+light, shot + read noise, 8-bit rounding and the container's encoding.
 
 Frames are generated and written one at a time. Each call writes the media
 and ``<media>.truth.json`` (see docs/synth.md for the keys).
@@ -27,8 +24,9 @@ from ..atomic import atomic_write_text, check_writable
 from ..errors import InputError
 from .camera import SynthCamera
 from .effects import apply_creep, effects_of_kind, effects_to_truth, parse_effects
-from .scene import (RenderOptions, Scene, clamp_polygon_lab, default_scene,
-                    strip_look, strip_outline_lab)
+from .scene import (RenderOptions, Scene, _box, _cover, _dense, _polygon_px, apply_optics,
+                    clamp_polygon_lab, default_scene, light_field, render_paper, strip_look,
+                    strip_outline_lab)
 
 __all__ = ["Truth", "render_sag", "render_decay", "truth_path", "load_truth", "render_paper",
            "apply_optics",
@@ -137,178 +135,6 @@ def prepare_scene(spec, camera: SynthCamera | None, effects, scene: Scene | None
     if "parallax" in img:
         scene = scene.replace(strip_depth_mm=camera.depth_for_parallax(img["parallax"]))
     return camera, scene, eff
-
-
-# ---------------------------------------------------------------- paper
-def _line_profile(width: float, sigma: float, blur: float):
-    """Coverage of a printed line vs distance ``d`` from its centre line, mm -> 0..1.
-
-    ``width`` convolved with the lens PSF (Gaussian ``sigma`` mm) when
-    ``sigma > 0``, else a box ramp of ``blur`` mm (sub-sample anti-aliasing).
-    Tabulated once; evaluated by interpolation.
-    """
-    from scipy.special import erf
-
-    reach = 0.5 * width + (6.0 * sigma if sigma > 0 else blur)
-    d = np.linspace(0.0, reach, 4001)
-    if sigma > 0:
-        k = 1.0 / (np.sqrt(2.0) * sigma)
-        c = 0.5 * (erf((0.5 * width - d) * k) + erf((0.5 * width + d) * k))
-    else:
-        c = np.clip((0.5 * width - d) / blur + 0.5, 0.0, 1.0)
-    return lambda x, pitch: np.interp(np.abs(x - pitch * np.round(x / pitch)), d, c, right=0.0)
-
-
-def render_paper(camera: SynthCamera, pitch_mm: float, opts: RenderOptions) -> np.ndarray:
-    """Graph paper as the camera sees it (no light/noise), (H, W, 3) float32 BGR.
-
-    Each printed line is its width convolved with the lens PSF, sampled at
-    sub-samples and area-averaged (pixel integration), in that physical order.
-    Paper coordinates are traced exactly at every pixel centre; the
-    ``supersample**2`` sub-samples of a pixel use the local Jacobian of that
-    map (its curvature over one pixel is below 1e-6 mm for these cameras).
-    """
-    W, H, ss = camera.width_px, camera.height_px, opts.supersample
-    paper = np.asarray(opts.paper_bgr, np.float32)
-    t_minor = 1.0 - np.asarray(opts.minor_bgr, np.float32) / paper
-    t_major = 1.0 - np.asarray(opts.major_bgr, np.float32) / paper
-    major = pitch_mm * opts.major_every
-    mmpp = camera.mm_per_px()
-    sigma = opts.optics_blur_px * mmpp
-    prof_M = _line_profile(opts.major_width_mm, sigma, mmpp / ss)
-    prof_m = _line_profile(opts.minor_width_mm, sigma, mmpp / ss)
-    y, x = np.mgrid[0:H, 0:W].astype(float)
-    uv = camera.unproject(np.stack([x, y], axis=-1))
-    du_dx = np.gradient(uv, axis=1)
-    du_dy = np.gradient(uv, axis=0)
-    acc = np.zeros((H, W, 3), np.float32)
-    offs = (np.arange(ss) + 0.5) / ss - 0.5
-    for ox in offs:
-        for oy in offs:
-            q = uv + ox * du_dx + oy * du_dy
-            t = np.ones((H, W, 3), np.float32)
-            for k in range(2):
-                cM = prof_M(q[..., k], major).astype(np.float32)
-                cm = prof_m(q[..., k], pitch_mm).astype(np.float32)
-                is_major = np.abs(np.round(q[..., k] / pitch_mm)) % opts.major_every == 0
-                cm[is_major] = 0.0
-                t *= (1.0 - cM[..., None] * t_major) * (1.0 - cm[..., None] * t_minor)
-            acc += t
-    return acc * (paper / (ss * ss))
-
-
-def apply_optics(cov: np.ndarray, opts: RenderOptions) -> np.ndarray:
-    """Lens PSF (Gaussian, ``opts.optics_blur_px``) on a coverage map (strip, clamp)."""
-    import cv2
-
-    if opts.optics_blur_px <= 0:
-        return cov
-    return cv2.GaussianBlur(cov, (0, 0), opts.optics_blur_px, borderType=cv2.BORDER_REPLICATE)
-
-
-def light_field(camera: SynthCamera, opts: RenderOptions, rng) -> np.ndarray:
-    """Illumination x paper texture gain, (H, W) float32 (1 = nominal)."""
-    import cv2
-
-    W, H = camera.width_px, camera.height_px
-    y, x = np.mgrid[0:H, 0:W].astype(np.float32)
-    xr, yr = x / (W - 1) - 0.5, y / (H - 1) - 0.5
-    g = 1.0 - opts.vignetting * (xr * xr + yr * yr) / 0.5
-    g *= 1.0 - opts.light_gradient * (0.6 * xr + 0.4 * yr)
-    if opts.texture > 0:
-        tex = rng.standard_normal((H, W)).astype(np.float32)
-        tex = cv2.GaussianBlur(tex, (0, 0), 1.2) * 3.0 + cv2.GaussianBlur(
-            rng.standard_normal((H, W)).astype(np.float32), (0, 0), 12.0) * 20.0
-        g *= 1.0 + opts.texture * tex / max(tex.std(), 1e-6)
-    return g.astype(np.float32)
-
-
-# ---------------------------------------------------------------- polygons
-def _polygon_px(camera, scene, poly_lab):
-    return camera.project(scene.to_paper(poly_lab), h_mm=scene.strip_depth_mm)
-
-
-#: cv2.fillPoly fills sub-pixels whose centres lie up to about half a sub-pixel
-#: outside an edge; polygons are inset by this much first (see tests).
-_FILL_BIAS_SUBPX = 0.5
-
-
-#: sub-sample stagger of successive fill passes (a 4-rook pattern, in sub-samples,
-#: mean zero): edges aligned with the pixel grid are resolved to 1/(4 ss) px
-#: instead of 1/ss, at the price of a +-0.375 sub-sample smear.
-_STAGGER = (np.array([[0.0, 1.0], [1.0, 3.0], [2.0, 0.0], [3.0, 2.0]]) + 0.5) / 4.0 - 0.5
-
-
-def _inset_px(poly: np.ndarray, d: float) -> np.ndarray:
-    """Move every edge of a closed polygon inwards by ``d`` px (mitred corners)."""
-    p = np.asarray(poly, float)
-    keep = np.hypot(*(np.roll(p, -1, axis=0) - p).T) > 1e-9
-    p = p[keep]
-    area2 = np.sum(p[:, 0] * np.roll(p[:, 1], -1) - np.roll(p[:, 0], -1) * p[:, 1])
-    e = np.roll(p, -1, axis=0) - p
-    n = np.column_stack([e[:, 1], -e[:, 0]]) / np.hypot(e[:, 0], e[:, 1])[:, None]
-    n *= -np.sign(area2)                     # inward normals
-    n_prev = np.roll(n, 1, axis=0)
-    m = (n + n_prev) / (1.0 + np.sum(n * n_prev, axis=1))[:, None]
-    return p + d * m
-
-
-def _cover(polys_px: list, box, ss: int, subframes: list | None = None) -> np.ndarray:
-    """Area coverage (0-1) of filled pixel polygons in ``box`` = (x0, y0, w, h).
-
-    Passes are filled with the sub-sample stagger ``_STAGGER`` (4 passes for a
-    still), accumulated at the sub-sample resolution and area-averaged once.
-    With ``subframes`` (a list of polygon lists), the coverage is the mean over
-    them (motion blur): the sub-frames are accumulated at the sub-sample
-    resolution and area-averaged once.
-    """
-    import cv2
-
-    x0, y0, w, h = box
-    shift = 8
-    frames = subframes if subframes is not None else [polys_px]
-    if len(frames) % len(_STAGGER):                  # every stagger phase equally often
-        frames = [f for f in frames for _ in _STAGGER]
-    frames = [[p + _STAGGER[j % len(_STAGGER)] / ss for p in f] for j, f in enumerate(frames)]
-    canvas = np.zeros((h * ss, w * ss), np.uint8)
-    acc = np.zeros((h * ss, w * ss), np.uint16)
-    for polys in frames:
-        pts = [np.round(((_inset_px(p, _FILL_BIAS_SUBPX / ss) - [x0, y0] + 0.5) * ss - 0.5)
-                        * (1 << shift)).astype(np.int32) for p in polys]
-        cv2.fillPoly(canvas, pts, 1, lineType=cv2.LINE_8, shift=shift)
-        allp = np.vstack(pts) >> shift           # add and clear only this pass's box
-        c0, r0 = np.maximum(allp.min(axis=0) - 2, 0)
-        c1, r1 = allp.max(axis=0) + 3
-        region = (slice(r0, r1), slice(c0, c1))
-        np.add(acc[region], canvas[region], out=acc[region])
-        canvas[region] = 0
-    total = acc.astype(np.float32)
-    total *= 1.0 / len(frames)
-    return cv2.resize(total, (w, h), interpolation=cv2.INTER_AREA)
-
-
-def _box(polys_px: list, camera, pad: int = 6):
-    allp = np.vstack(polys_px)
-    x0 = int(np.clip(np.floor(allp[:, 0].min()) - pad, 0, camera.width_px))
-    y0 = int(np.clip(np.floor(allp[:, 1].min()) - pad, 0, camera.height_px))
-    x1 = int(np.clip(np.ceil(allp[:, 0].max()) + pad, 0, camera.width_px))
-    y1 = int(np.clip(np.ceil(allp[:, 1].max()) + pad, 0, camera.height_px))
-    return x0, y0, max(x1 - x0, 0), max(y1 - y0, 0)
-
-
-def _dense(centerline: np.ndarray, step_mm: float = 0.2) -> np.ndarray:
-    """Smooth (cubic spline in arc length) resampling of a centerline, keeps its points."""
-    from scipy.interpolate import CubicSpline
-
-    c = np.asarray(centerline, float)
-    keep = np.concatenate([[True], np.hypot(*np.diff(c, axis=0).T) > 1e-9])
-    c = c[keep]                                   # repeated points carry no direction
-    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(c, axis=0).T))])
-    if len(c) < 4 or s[-1] <= 0:
-        return c
-    n = max(int(np.ceil(s[-1] / step_mm)), len(c))
-    si = np.union1d(np.linspace(0, s[-1], n + 1), s)
-    return CubicSpline(s, c, axis=0)(si)
 
 
 class _Composer:
