@@ -20,8 +20,9 @@ __all__ = ["register", "run", "fit_media"]
 
 log = logging.getLogger(__name__)
 
-#: the smallest noise floor the diagnosis believes: sub-pixel edge accuracy.
-RESOLUTION_PX = 0.05
+#: the smallest noise floor the diagnosis believes: systematic sub-pixel edge error
+#: of compressed video (0.1 px); residual structure below it is not reported.
+RESOLUTION_PX = 0.1
 
 
 def register(sub) -> None:

@@ -17,7 +17,9 @@ Algorithm (:func:`run_loop`)::
     structure = assess_structure(current residual)  # runs + Ljung-Box vs noise floor
 
 ``n_eff`` counts the residual with the effective number of independent
-points (lag-1 autocorrelation of the *extended* model's residual): when an
+points (lag-1 autocorrelation of the *extended* model's residual, and the
+correlation between frames -- frames of a static scene repeat the same
+measurement error, :func:`effective_frames`): when an
 effect explains the structure its residual is white and ``n_eff = n``; when
 it only chases correlated noise ``n_eff`` stays small and so does its
 ``dBIC``. The threshold ``-10`` is "very strong" evidence on the Kass-Raftery
@@ -32,7 +34,8 @@ from dataclasses import dataclass, field
 from ..errors import MatcalError
 from .stats import Structure, assess_structure, effective_n
 
-__all__ = ["EffectFound", "Diagnosis", "run_loop", "DBIC_THRESHOLD", "Z_MIN", "MAX_EFFECTS"]
+__all__ = ["EffectFound", "Diagnosis", "run_loop", "effective_frames", "DBIC_THRESHOLD", "Z_MIN",
+           "MAX_EFFECTS"]
 
 log = logging.getLogger(__name__)
 
@@ -154,8 +157,33 @@ def _dbic(segments, k, current, rss=None) -> float:
     import numpy as np
     if rss is None:
         rss = float(sum(float(np.dot(s, s)) for s in segments))
-    n_eff = sum(effective_n(s) for s in segments)
+    n_eff = sum(effective_n(s) for s in segments) * effective_frames(segments) / len(segments)
     return n_eff * math.log(max(rss, 1e-300) / current.rss) + (k - current.k) * math.log(n_eff)
+
+
+def effective_frames(segments) -> float:
+    """m / (1 + (m - 1) rho) for m residual pieces with mean inter-piece correlation rho.
+
+    Frames of a static scene repeat the same measurement error; counting them
+    as independent would multiply the evidence for any effect that fits that
+    error. Pieces are compared on a common relative grid (each is ordered).
+    """
+    import numpy as np
+    m = len(segments)
+    if m < 2:
+        return float(m)
+    n = min(len(s) for s in segments)
+    if n < 5:
+        return float(m)
+    g = np.linspace(0.0, 1.0, n)
+    X = np.array([np.interp(g, np.linspace(0.0, 1.0, len(s)), s) for s in segments])
+    X = X - X.mean(axis=1, keepdims=True)
+    nrm = np.linalg.norm(X, axis=1)
+    if np.any(nrm <= 0):
+        return float(m)
+    C = (X @ X.T) / np.outer(nrm, nrm)
+    rho = max(float((C.sum() - m) / (m * (m - 1))), 0.0)
+    return m / (1.0 + (m - 1) * rho)
 
 
 def run_loop(problem, candidates=None, *, max_effects: int = MAX_EFFECTS,
