@@ -411,21 +411,55 @@ def _pitch_weights(p, xy, fam, c, r0):
 
 
 def _nonlinear_fit(p0, xy, idx, fam, c, r0, fit_k=True, weight=None):
+    """Least squares on the weighted normal distances (px), analytic Jacobian."""
     from scipy.optimize import least_squares
     wpx = _pitch_weights(p0, xy, fam, c, r0)
     if weight is not None:
         wpx = wpx * weight
     free = np.arange(10) if fit_k else np.arange(8)
 
-    def fun(pf):
+    def full(pf):
         p = p0.copy()
         p[free] = pf
-        return _residual_px(p, xy, idx, fam, wpx, c, r0)
+        return p
 
-    res = least_squares(fun, p0[free], method="lm", x_scale="jac")
-    p = p0.copy()
-    p[free] = res.x
-    return p, res
+    res = least_squares(lambda pf: _residual_px(full(pf), xy, idx, fam, wpx, c, r0),
+                        p0[free], jac=lambda pf: _jacobian(full(pf), xy, fam, wpx, c, r0)[:, free],
+                        method="lm", x_scale="jac")
+    return full(res.x), res
+
+
+def _jacobian(p, xy, fam, wpx, c, r0):
+    """d(residual)/d(p) for :func:`_residual_px`, (m, 10)."""
+    G = np.append(p[:8], 1.0).reshape(3, 3)
+    k1, k2 = p[8], p[9]
+    xn = (xy - c) / r0
+    rd = np.sqrt(xn[:, 0] ** 2 + xn[:, 1] ** 2)
+    q = (_undistort(xy, p[8:10], c, r0) - c) / r0
+    ru = np.sqrt(q[:, 0] ** 2 + q[:, 1] ** 2)
+    qx, qy = q[:, 0], q[:, 1]
+    den = G[2, 0] * qx + G[2, 1] * qy + 1.0
+    row = np.where(fam == 0, 0, 1)
+    num = G[row, 0] * qx + G[row, 1] * qy + G[row, 2]
+    val = num / den
+    m = len(xy)
+    J = np.zeros((m, 10))
+    f0 = fam == 0
+    for j, col in enumerate((qx, qy, np.ones(m))):
+        J[f0, j] = col[f0] / den[f0]
+        J[~f0, 3 + j] = col[~f0] / den[~f0]
+    J[:, 6] = -val * qx / den
+    J[:, 7] = -val * qy / den
+    # distortion: q = xn * ru / rd with ru(1 + k1 ru^2 + k2 ru^4) = rd
+    dfdr = 1 + 3 * k1 * ru ** 2 + 5 * k2 * ru ** 4
+    scale = np.divide(1.0, rd, out=np.zeros_like(rd), where=rd > 0)
+    dval_dq = np.column_stack([(G[row, 0] - val * G[2, 0]) / den,
+                               (G[row, 1] - val * G[2, 1]) / den])
+    for j, pw in ((8, 3), (9, 5)):
+        dru = -ru ** pw / dfdr
+        dq = xn * (dru * scale)[:, None]
+        J[:, j] = np.sum(dval_dq * dq, axis=1)
+    return J * wpx[:, None]
 
 
 def _assign(p, xy, fam, c, r0, tol=0.3):
