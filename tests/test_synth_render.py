@@ -393,3 +393,17 @@ def test_lossless_and_lossy_containers(tmp_path):
             assert ok
             rms.append(np.sqrt(np.mean((img.astype(float) - r) ** 2)))
         assert max(rms) <= bound, (name, max(rms))
+
+
+def test_force_never_replaces_a_foreign_directory(tmp_path):
+    spec = make_specimen("decay")
+    cam = default_camera(spec, width_px=160, height_px=120)
+    t, c = _swing(spec.geometry.free_length_mm, T=0.05)
+    out = tmp_path / "frames"
+    render_decay(spec, t, c, out, camera=cam)
+    render_decay(spec, t, c, out, camera=cam, force=True)          # its own frames: fine
+    (out / "notes.txt").write_text("keep me")
+    with pytest.raises(InputError, match="other files"):
+        render_decay(spec, t, c, out, camera=cam, force=True)
+    assert (out / "notes.txt").read_text() == "keep me"
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]

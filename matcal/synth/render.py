@@ -267,7 +267,11 @@ class _Writer:
         if self._vw is not None:
             self._vw.release()
         check_writable(self.out, force)
+        if self.out.exists() and (self.out.is_dir() != (self.kind == "frames")):
+            raise InputError(f"refusing to replace {self.out}: it is a "
+                             f"{'directory' if self.out.is_dir() else 'file'}")
         if self.kind == "frames" and self.out.exists():
+            _check_frame_dir(self.out)
             shutil.rmtree(self.out)
         os.replace(self.tmp, self.out)
 
@@ -280,6 +284,23 @@ class _Writer:
             shutil.rmtree(self.tmp, ignore_errors=True)
         elif self.tmp.exists():
             self.tmp.unlink()
+
+
+def _check_frame_dir(path: Path) -> None:
+    """Only a directory of matcal frames (``frame_NNNNN.png``) may be replaced."""
+    import re
+
+    other = [p.name for p in path.iterdir() if not re.fullmatch(r"frame_\d{5}\.png", p.name)]
+    if other:
+        raise InputError(f"refusing to replace {path}: it holds other files ({other[0]}, ...)")
+
+
+def _check_outputs(out: Path, force: bool) -> None:
+    """Before any work: media and truth are new, or ``force`` and replaceable."""
+    check_writable(out, force)
+    check_writable(truth_path(out), force)
+    if out.is_dir():
+        _check_frame_dir(out)
 
 
 def _run_frames(composer, writer, frame_subs, force):
@@ -404,8 +425,7 @@ def render_sag(spec, centerline_mm, out_path, camera: SynthCamera | None = None,
     Truth (also written to ``<out_path>.truth.json``)
     """
     out = Path(out_path)
-    check_writable(out, force)
-    check_writable(truth_path(out), force)
+    _check_outputs(out, force)
     if spec.setup.test != "sag":
         raise InputError(f"render_sag needs a sag specimen, got setup.test = {spec.setup.test!r}")
     opts = options or RenderOptions()
@@ -473,8 +493,7 @@ def render_decay(spec, t_s, centerlines_mm, out_path, fps: float = 60.0,
     Truth (also written to ``<out_path>.truth.json``)
     """
     out = Path(out_path)
-    check_writable(out, force)
-    check_writable(truth_path(out), force)
+    _check_outputs(out, force)
     if spec.setup.test != "decay":
         raise InputError(f"render_decay needs a decay specimen, got setup.test = {spec.setup.test!r}")
     if out.suffix.lower() in _IMAGE_SUFFIXES:
