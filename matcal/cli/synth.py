@@ -95,33 +95,9 @@ def _options(args):
     return RenderOptions(**kw)
 
 
-def _shape_effects(eff):
-    """(kappa0 per m, clamp rotation rad) from the parsed effects."""
-    return eff.get("initial_curvature", 0.0) * 1e3, np.deg2rad(eff.get("clamp_rotation", 0.0))
-
-
-def _rotate(xy, angle):
-    c, s = np.cos(angle), np.sin(angle)
-    return np.asarray(xy) @ np.array([[c, s], [-s, c]])
-
-
-def _sag_shape(spec, E, eff):
-    """Static sag centerline; a rotated clamp = gravity turned the other way, then rotated."""
-    from ..solid import StripModel, solve_static
-
-    kappa0, rot = _shape_effects(eff)
-    model = StripModel.from_specimen(spec, kappa0_per_m=kappa0)
-    st = solve_static(model, E, gravity_angle_rad=-rot)
-    return _rotate(st.centerline_mm, rot), st
-
-
-def _creep_shapes(spec, args, eff, max_solves: int = 16):
-    """Sag shapes of a creeping strip: compliance 1/E grows as ``1 + creep*t``.
-
-    Solved at up to ``max_solves`` instants with warm starts, linear in time
-    between them; (frames, n, 2) mm.
-    """
-    from ..solid import StripModel, solve_static
+def _creep_shapes(spec, args, eff):
+    """Per-frame sag shapes of a creeping strip (compliance 1 + creep*t), from the solid."""
+    from ..synth.effects import creep_centerlines
 
     fps, duration = args.fps or 30.0, args.duration or 1.0
     if not (fps > 0 and duration > 0):
@@ -129,27 +105,14 @@ def _creep_shapes(spec, args, eff, max_solves: int = 16):
     if str(args.out).lower().endswith((".png", ".jpg", ".jpeg")):
         raise InputError("effect creep needs a video output (.mp4/.mkv/.avi or a directory)")
     t = np.arange(max(1, int(round(duration * fps)))) / fps
-    knots = np.linspace(t[0], t[-1], min(len(t), max_solves))
-    kappa0, rot = _shape_effects(eff)
-    model = StripModel.from_specimen(spec, kappa0_per_m=kappa0)
-    shapes, st = [], None
-    for tk in knots:
-        st = solve_static(model, args.E / (1.0 + eff["creep"] * tk), gravity_angle_rad=-rot, warm=st)
-        shapes.append(_rotate(st.centerline_mm, rot))
-    shapes = np.asarray(shapes)
-    if len(knots) == 1:
-        return shapes
-    out = np.empty((len(t),) + shapes.shape[1:])
-    for j in range(shapes.shape[1]):
-        for k in range(2):
-            out[:, j, k] = np.interp(t, knots, shapes[:, j, k])
-    return out
+    return creep_centerlines(spec, args.E, eff["creep"], t, effects=eff)
 
 
 def run(args) -> int:
     from ..atomic import check_writable
     from ..specimen import load_specimen
     from ..synth import parse_effects, render_decay, render_sag, truth_path
+    from ..synth.effects import sag_centerline
     from ..synth.motion import decay_from_solid
     from ..synth.render import prepare_scene
 
@@ -169,9 +132,10 @@ def run(args) -> int:
     cam = _camera(args, spec, scene)
     opts = _options(args)
     if args.test == "sag":
-        centerline, _ = _sag_shape(spec, args.E, eff)
         if "creep" in eff:
             centerline = _creep_shapes(spec, args, eff)
+        else:
+            centerline, _ = sag_centerline(spec, args.E, eff)
         tr = render_sag(spec, centerline, args.out, camera=cam, effects=eff, seed=args.seed,
                         options=opts, scene=scene, fps=args.fps or 30.0, duration_s=args.duration or 1.0,
                         force=args.force)
@@ -189,9 +153,9 @@ def _decay(args, spec, eff, cam, opts, scene, decay_from_solid, render_decay):
         raise InputError("give --zeta or --rayleigh, not both")
     if args.modes < 1 or (args.modes < 2 and "second_mode" in eff):
         raise InputError("--modes must be >= 1 (>= 2 with second_mode)")
-    kappa0, rot = _shape_effects(eff)
-    if rot:
+    if "clamp_rotation" in eff:
         raise InputError("effect clamp_rotation is only synthesised for a sag test")
+    kappa0 = eff.get("initial_curvature", 0.0) * 1e3          # 1/mm -> 1/m
     fps = args.fps or 60.0
     if not fps > 0:
         raise InputError(f"--fps must be > 0, got {fps}")

@@ -31,7 +31,7 @@ import numpy as np
 from ..errors import InputError
 
 __all__ = ["EffectInfo", "EFFECTS", "parse_effects", "effects_of_kind", "apply_creep",
-           "effects_to_truth"]
+           "effects_to_truth", "sag_centerline", "creep_centerlines"]
 
 
 @dataclass(frozen=True)
@@ -157,3 +157,68 @@ def apply_creep(centerline_mm: np.ndarray, factor: float) -> np.ndarray:
     theta = factor * theta
     steps = ds[:, None] * np.column_stack([np.cos(theta), np.sin(theta)])
     return np.vstack([c[:1], c[:1] + np.cumsum(steps, axis=0)])
+
+
+# ---------------------------------------------------------------- shapes from the solid
+def _rotate(xy, angle: float) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    return np.asarray(xy) @ np.array([[c, s], [-s, c]])
+
+
+def _sag_model(spec, effects):
+    from ..solid import StripModel
+
+    kappa0 = effects.get("initial_curvature", 0.0) * 1e3          # 1/mm -> 1/m
+    return StripModel.from_specimen(spec, kappa0_per_m=kappa0), np.deg2rad(
+        effects.get("clamp_rotation", 0.0))
+
+
+def sag_centerline(spec, E: float, effects=None, warm=None):
+    """Static sag mid-line from matcal.solid with the shape effects applied.
+
+    ``initial_curvature`` (1/mm) is the solid's stress-free curvature;
+    ``clamp_rotation`` (deg) turns the clamp: solved as gravity turned by
+    -angle in the clamp's frame, then rotated by +angle (exact for a rigid
+    clamp held at that angle).
+
+    Returns
+    -------
+    centerline_mm : (n, 2) ndarray, lab frame mm
+    static : StaticResult (for warm starts)
+    """
+    from ..solid import solve_static
+
+    eff = parse_effects(effects)
+    model, rot = _sag_model(spec, eff)
+    st = solve_static(model, E, gravity_angle_rad=-rot, warm=warm)
+    return _rotate(st.centerline_mm, rot), st
+
+
+def creep_centerlines(spec, E: float, rate_per_s: float, t_s, effects=None,
+                      max_solves: int = 16) -> np.ndarray:
+    """Sag mid-lines of a creeping strip: compliance grows as ``1 + rate t``.
+
+    The solid is solved at E/(1 + rate t) at up to ``max_solves`` instants
+    spanning ``t_s`` (warm-started), shapes linear in time between them.
+
+    Returns
+    -------
+    (nt, n, 2) ndarray, lab frame mm
+    """
+    from ..solid import solve_static
+
+    t = np.atleast_1d(np.asarray(t_s, float))
+    eff = parse_effects(effects)
+    eff.pop("creep", None)
+    model, rot = _sag_model(spec, eff)
+    knots = np.linspace(t[0], t[-1], min(len(t), max_solves))
+    shapes, st = [], None
+    for tk in knots:
+        st = solve_static(model, E / (1.0 + rate_per_s * tk), gravity_angle_rad=-rot, warm=st)
+        shapes.append(_rotate(st.centerline_mm, rot))
+    shapes = np.asarray(shapes)
+    if len(knots) == 1:
+        return np.repeat(shapes, len(t), axis=0)
+    flat = shapes.reshape(len(knots), -1)
+    out = np.stack([np.interp(t, knots, flat[:, j]) for j in range(flat.shape[1])], axis=1)
+    return out.reshape((len(t),) + shapes.shape[1:])
