@@ -74,7 +74,7 @@ def default_divisions(length_m: float, thickness_m: float,
 
 
 def strip_mesh(length_m: float, thickness_m: float, nx: int, ny: int = 2,
-               kappa0: float = 0.0) -> StripMesh:
+               kappa0: float = 0.0, clamp_edge=None) -> StripMesh:
     """Mesh the free part of a strip.
 
     Parameters
@@ -88,6 +88,11 @@ def strip_mesh(length_m: float, thickness_m: float, nx: int, ny: int = 2,
     kappa0 : float
         Uniform initial curvature, 1/m; ``|kappa0| * length_m`` must stay
         below pi and ``|kappa0| * thickness_m / 2`` below 1.
+    clamp_edge : callable or None
+        ``c(Y) -> X`` offset of the clamp face (m) for a curved root, e.g. a
+        flag attached to a cylinder of radius r: ``sqrt(r**2 - Y**2) - r``.
+        The mid-line must start at the clamp edge (``c(0) = 0``); reference
+        points are stretched linearly, ``X' = c(Y) + X (L - c(Y)) / L``.
 
     Returns
     -------
@@ -108,6 +113,12 @@ def strip_mesh(length_m: float, thickness_m: float, nx: int, ny: int = 2,
         "clamp": lambda x: np.abs(x[0]) < tol,
         "tip": lambda x: np.abs(x[0] - length_m) < tol,
     })
+    if clamp_edge is not None:
+        c = np.asarray(clamp_edge(base.doflocs[1]), float)
+        if abs(float(np.asarray(clamp_edge(np.zeros(1)))[0])) > tol or np.any(np.abs(c) >= length_m):
+            raise InputError("clamp_edge must give 0 at the mid-line and stay within the strip length")
+        X = c + base.doflocs[0] * (length_m - c) / length_m
+        base = dataclasses.replace(base, doflocs=np.vstack([X, base.doflocs[1]]))
     if kappa0 != 0.0:
         xs, ys = _arc_map(base.doflocs[0], base.doflocs[1], kappa0)
         base = dataclasses.replace(base, doflocs=np.vstack([xs, ys]))

@@ -116,7 +116,7 @@ class StripModel:
                         formulation: str = "mixed", plane: str = "strain",
                         orientation: str = "sag", nx: int | None = None, ny: int = 2,
                         element_size_m: float | None = None, width_m: float = 1.0,
-                        kappa0: float = 0.0) -> "StripModel":
+                        kappa0: float = 0.0, clamp_edge=None) -> "StripModel":
         """Model from raw numbers (SI).
 
         Parameters
@@ -138,6 +138,8 @@ class StripModel:
             matrices are per unit width). Default 1 m.
         kappa0 : float
             Uniform initial curvature, 1/m.
+        clamp_edge : callable or None
+            Curved clamp face ``c(Y) -> X offset`` (see :func:`strip_mesh`).
         """
         check_plane(plane)
         if formulation not in FORMULATIONS:
@@ -151,7 +153,7 @@ class StripModel:
         law = make_law(material, nu, plane)
         if nx is None:
             nx, ny = default_divisions(length_m, thickness_m, element_size_m, ny)
-        strip = strip_mesh(length_m, thickness_m, nx, ny, kappa0)
+        strip = strip_mesh(length_m, thickness_m, nx, ny, kappa0, clamp_edge)
         return cls._build(strip, law, material, formulation, plane, orientation,
                           float(nu), float(density_kg_m3), float(width_m))
 

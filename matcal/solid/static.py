@@ -201,6 +201,7 @@ def _elastica_start(model, E, gravity, angle, tip_load_N):
     pos = elastica_guess(np.clip(X, 0.0, strip.length_m), Y, sol)
     u = pos[model.dof_component, np.arange(model.n_u)] - locs[model.dof_component, np.arange(model.n_u)]
     u[model.clamped_dofs] = 0.0
+    u[X < 0.0] = 0.0          # behind the mid-line clamp point (curved clamp face)
     return State(u, np.zeros(model.n_p))
 
 
