@@ -56,6 +56,19 @@ def test_sag_creep_video_from_the_solid(tmp_path):
                  "--effect", "creep=0.05", *SMALL]) != 0
 
 
+def test_sag_initial_curvature_changes_the_shape(tmp_path):
+    tips = {}
+    for k in (0.0, 0.004):
+        out = tmp_path / f"k{k}.png"
+        assert main(["synth", "sag", SAG, "--E", "1e6", "--out", str(out),
+                     "--effect", f"initial_curvature={k}", *SMALL]) == 0
+        d = json.loads((tmp_path / f"k{k}.png.truth.json").read_text())
+        tips[k] = np.asarray(d["tip_mm"][0])
+        assert [e["name"] for e in d["effects"]] == ["initial_curvature"]
+    # a stress-free curvature of +0.004/mm (curling up, against gravity) lifts the tip
+    assert tips[0.004][1] > tips[0.0][1] + 1.0
+
+
 def test_sag_clamp_rotation_turns_the_root(tmp_path):
     roots = {}
     for rot in (0.0, -5.0):
