@@ -3,7 +3,7 @@
     python benchmarks/fit_modulus.py                 # photo + video timing, coverage
     python benchmarks/fit_modulus.py --photo         # 1280x720 photo end to end
     python benchmarks/fit_modulus.py --video         # 10 s 60 fps 1280x720 video end to end
-    python benchmarks/fit_modulus.py --coverage      # ci95 coverage over 30 noise seeds
+    python benchmarks/fit_modulus.py --coverage      # ci95 coverage over 60 noise seeds
     python benchmarks/fit_modulus.py --nuisances     # E error through the renderer with nuisances
 
 Synthetic media are rendered once into ``$MATCAL_BENCH_DIR`` (default
@@ -74,7 +74,7 @@ def video():
     _shares("video 10 s, 60 fps, 1280x720 (8 frames fitted jointly)", wall, rec, 1.0e6)
 
 
-def coverage(n=30):
+def coverage(n=60):
     from matcal.fit.modulus import Centerline, fit_modulus
     from test_fit_modulus import _ar1, make_specimen, truth_sag
 

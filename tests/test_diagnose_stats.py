@@ -46,3 +46,14 @@ def test_effective_n_and_bic():
         ar[i] = 0.8 * ar[i - 1] + white[i]
     assert effective_n(ar) == pytest.approx(2000 * 0.2 / 1.8, rel=0.15)
     assert bic(10.0, 100, 2) - bic(10.0, 100, 1) == pytest.approx(np.log(100))
+
+
+def test_effective_frames():
+    from matcal.diagnose.loop import effective_frames
+    rng = np.random.default_rng(4)
+    base = rng.normal(0, 1, 200)
+    same = [base + rng.normal(0, 0.01, 200) for _ in range(8)]
+    assert effective_frames(same) == pytest.approx(1.0, abs=0.05)
+    indep = [rng.normal(0, 1, 200) for _ in range(8)]
+    assert effective_frames(indep) > 6.0
+    assert effective_frames([base]) == 1.0
