@@ -80,8 +80,15 @@ def test_bad_mesh_input(kw, match):
         strip_mesh(**kw)
 
 
-def test_default_divisions():
-    assert default_divisions(0.0883, 0.0021) == (22, 2)
-    assert default_divisions(0.1, 0.002, element_size_m=0.001, ny=4) == (100, 4)
+def test_default_divisions_are_graded_toward_the_clamp():
+    X, ny = default_divisions(0.0883, 0.0021)
+    d = np.diff(X)
+    assert ny == 2 and np.isclose(X[0], 0) and np.isclose(X[-1], 0.0883)
+    assert d[0] < 0.3 * 0.0021 and d.max() <= 2 * 0.0021 * (1 + 1e-9)
+    assert np.all(d[1:] / d[:-1] < 1.3 + 1e-9)
+    X, ny = default_divisions(0.1, 0.002, element_size_m=0.001, ny=4)
+    assert ny == 4 and np.diff(X).max() <= 0.001 * (1 + 1e-9)
     with pytest.raises(InputError, match="element size"):
         default_divisions(0.1, 0.002, element_size_m=0.0)
+    strip = strip_mesh(0.0883, 0.0021, default_divisions(0.0883, 0.0021)[0])
+    np.testing.assert_allclose(strip.s_m[::2], default_divisions(0.0883, 0.0021)[0])

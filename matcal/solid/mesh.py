@@ -23,7 +23,7 @@ from skfem import MeshQuad1, MeshQuad2
 
 from ..errors import InputError
 
-__all__ = ["StripMesh", "strip_mesh", "default_divisions"]
+__all__ = ["StripMesh", "strip_mesh", "default_divisions", "graded_divisions"]
 
 
 @dataclass(frozen=True)
@@ -59,21 +59,43 @@ class StripMesh:
 
 
 def default_divisions(length_m: float, thickness_m: float,
-                      element_size_m: float | None = None, ny: int = 2) -> tuple[int, int]:
-    """Element counts ``(nx, ny)`` for an element length ``element_size_m``.
+                      element_size_m: float | None = None, ny: int = 2):
+    """Default element vertices along the strip and ``ny``: ``(X, ny)``.
 
-    The default element length is twice the thickness (about 0.05 % tip error
-    on heavy-elastica strips with quadratic elements, see docs/solid.md).
+    Element length ``element_size_m`` (default twice the thickness) away from
+    the clamp, graded down to a quarter of the thickness at the clamp (see
+    :func:`graded_divisions`); measured accuracy in docs/solid.md.
     """
     if element_size_m is None:
         element_size_m = 2.0 * thickness_m
     if not element_size_m > 0:
         raise InputError(f"element size must be > 0, got {element_size_m}")
-    nx = max(2, int(np.ceil(length_m / element_size_m - 1e-9)))
-    return nx, ny
+    h_root = min(0.25 * thickness_m, element_size_m)
+    return graded_divisions(length_m, element_size_m, h_root), ny
 
 
-def strip_mesh(length_m: float, thickness_m: float, nx: int, ny: int = 2,
+def graded_divisions(length_m: float, h_max: float, h_root: float,
+                     ratio: float = 1.3) -> np.ndarray:
+    """Element vertex positions along the strip, refined toward the clamp, (nx + 1,).
+
+    Element lengths grow geometrically from ``h_root`` at the clamp by ``ratio``
+    up to ``h_max``; the whole sequence is scaled to end exactly at ``length_m``.
+    The clamp (fully fixed face) has a stress boundary layer about one
+    thickness long that a uniform coarse mesh under-resolves.
+    """
+    if not (h_max > 0 and h_root > 0 and ratio >= 1.0):
+        raise InputError(f"element size must be > 0, got {h_max}, {h_root}")
+    sizes, total = [], 0.0
+    h = min(h_root, h_max)
+    while total < length_m * (1 - 1e-9):
+        sizes.append(h)
+        total += h
+        h = min(h * ratio, h_max)
+    sizes = np.array(sizes) * length_m / total
+    return np.concatenate([[0.0], np.cumsum(sizes)])
+
+
+def strip_mesh(length_m: float, thickness_m: float, nx, ny: int = 2,
                kappa0: float = 0.0, clamp_edge=None) -> StripMesh:
     """Mesh the free part of a strip.
 
@@ -81,8 +103,10 @@ def strip_mesh(length_m: float, thickness_m: float, nx: int, ny: int = 2,
     ----------
     length_m, thickness_m : float
         Free length and thickness, m (> 0).
-    nx : int
-        Elements along the length (>= 1).
+    nx : int or (nx + 1,) array_like
+        Elements along the length (>= 1, uniform), or the element vertex
+        positions along the length from 0 to ``length_m`` (e.g.
+        :func:`graded_divisions`).
     ny : int
         Elements across the thickness (even, >= 2).
     kappa0 : float
@@ -100,12 +124,20 @@ def strip_mesh(length_m: float, thickness_m: float, nx: int, ny: int = 2,
     """
     if not (length_m > 0 and thickness_m > 0):
         raise InputError(f"strip length and thickness must be > 0, got {length_m}, {thickness_m}")
+    if np.ndim(nx) == 1:
+        X = np.asarray(nx, float)
+        if X.size < 2 or not (np.all(np.diff(X) > 0) and np.isclose(X[0], 0.0)
+                              and np.isclose(X[-1], length_m)):
+            raise InputError("element vertex positions must increase from 0 to the length")
+        X[0], X[-1] = 0.0, length_m
+        nx = X.size - 1
+    elif int(nx) >= 1:
+        X = np.linspace(0.0, length_m, int(nx) + 1)
     if int(nx) < 1 or int(ny) < 2 or int(ny) % 2:
         raise InputError(f"need nx >= 1 and an even ny >= 2 elements, got nx={nx}, ny={ny}")
     if abs(kappa0) * length_m >= np.pi or abs(kappa0) * thickness_m / 2 >= 1.0:
         raise InputError(f"initial curvature {kappa0} 1/m is too large for this strip")
     nx, ny = int(nx), int(ny)
-    X = np.linspace(0.0, length_m, nx + 1)
     Y = np.linspace(-thickness_m / 2, thickness_m / 2, ny + 1)
     base = MeshQuad2.from_mesh(MeshQuad1.init_tensor(X, Y))
     tol = 1e-9 * length_m
@@ -117,12 +149,13 @@ def strip_mesh(length_m: float, thickness_m: float, nx: int, ny: int = 2,
         c = np.asarray(clamp_edge(base.doflocs[1]), float)
         if abs(float(np.asarray(clamp_edge(np.zeros(1)))[0])) > tol or np.any(np.abs(c) >= length_m):
             raise InputError("clamp_edge must give 0 at the mid-line and stay within the strip length")
-        X = c + base.doflocs[0] * (length_m - c) / length_m
-        base = dataclasses.replace(base, doflocs=np.vstack([X, base.doflocs[1]]))
+        xs = c + base.doflocs[0] * (length_m - c) / length_m
+        base = dataclasses.replace(base, doflocs=np.vstack([xs, base.doflocs[1]]))
     if kappa0 != 0.0:
         xs, ys = _arc_map(base.doflocs[0], base.doflocs[1], kappa0)
         base = dataclasses.replace(base, doflocs=np.vstack([xs, ys]))
-    s = np.linspace(0.0, length_m, 2 * nx + 1)
+    s = np.empty(2 * nx + 1)
+    s[0::2], s[1::2] = X, 0.5 * (X[:-1] + X[1:])
     return StripMesh(base, float(length_m), float(thickness_m), nx, ny, float(kappa0), s)
 
 

@@ -83,7 +83,7 @@ def newton(model: StripModel, state: State, E: float, load: np.ndarray,
     scale_u = max(np.linalg.norm(load[:model.n_u]), 1e-300)
     scale_p = E * model.strip.length_m * model.strip.thickness_m / max(model.n_p, 1)
     x = state.x
-    r0 = None
+    r0, tiny_step = None, False
     for it in range(max_it + 1):
         st = model.state_from_x(x)
         try:
@@ -99,12 +99,15 @@ def newton(model: StripModel, state: State, E: float, load: np.ndarray,
         r0 = err if r0 is None else r0
         lu = model.factor_free(model.tangent_total(st, E, fl))
         log.debug("newton it=%d err=%.3e", it, err)
-        if err < rtol:
+        if err < rtol or tiny_step:
             return st, lu, it
         if it == max_it:
             return None
+        dx = lu.solve(r)
+        # round-off floor of stiff strips: an update below 1e-12 of the length ends the loop
+        tiny_step = np.abs(dx[:nu_free]).max() < 1e-12 * model.strip.length_m and err < 1e-3
         x = x.copy()
-        x[f] -= lu.solve(r)
+        x[f] -= dx
     return None
 
 
