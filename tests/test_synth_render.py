@@ -407,3 +407,54 @@ def test_force_never_replaces_a_foreign_directory(tmp_path):
         render_decay(spec, t, c, out, camera=cam, force=True)
     assert (out / "notes.txt").read_text() == "keep me"
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+
+
+def test_rolling_shutter_skews_a_moving_strip(tmp_path):
+    """Row y shows the strip at t + (y/(H-1) - 1/2) R (rigid rotation, predicted analytically)."""
+    spec = make_specimen("decay")
+    L = spec.geometry.free_length_mm
+    cam = default_camera(spec, width_px=480, height_px=360)
+    v, R, fps = 1500.0, 1 / 100, 50
+    t, c = _swing(L, T=0.1, dt=2e-4, speed_mm_s=v, t_mid=0.04)
+    opts = RenderOptions.clean(shutter_s=0.0, rolling_shutter_s=R, clamp_bgr=(226.0, 232.0, 236.0))
+    tr = render_decay(spec, t, c, tmp_path / "r", fps=fps, camera=cam, options=opts)
+    a = _coverage(cv2.imread(str(tmp_path / "r" / "frame_00002.png")),
+                  render_paper(cam, 1.0, opts), (170.0, 90.0, 30.0))
+    H, mmpp = cam.height_px, cam.mm_per_px()
+    (cx, cy), (u0, v0) = cam.principal, cam.look_at_mm
+    ou, ov = tr.data["scene"]["origin_paper_mm"]
+    x = np.arange(a.shape[1])
+    y_tip = tr.tip_px[2, 1]
+    errs, skew = [], []
+    y_edge = tr.data["clamp"]["edge_px"][1]
+    for row in np.linspace(y_edge + 20, y_tip - 10, 8).astype(int):
+        y_lab = (v0 - (row - cy) * mmpp) - ov
+        t_row = 2 / fps + (row / (H - 1) - 0.5) * R
+        ang = v * (t_row - 0.04) / L
+        x_pred = cx + (ou - y_lab * np.tan(ang) - u0) / mmpp
+        prof = a[row]
+        errs.append(np.sum(prof * x) / np.sum(prof) - x_pred)
+        skew.append(x_pred - (cx + (ou - u0) / mmpp))          # global shutter: strip vertical
+    assert np.max(np.abs(errs)) < 0.1, errs
+    assert np.max(np.abs(skew)) > 5.0
+    assert tr.data["tip_row_time_s"][2] == pytest.approx(2 / fps + (y_tip / (H - 1) - 0.5) * R,
+                                                          abs=1e-6)
+
+
+def test_flicker_modulates_rows_by_the_exposure_averaged_light(tmp_path):
+    spec = make_specimen("decay")
+    cam = default_camera(spec, width_px=160, height_px=120)
+    t, c = _swing(spec.geometry.free_length_mm, T=0.08)
+    base = RenderOptions.clean(shutter_s=1 / 300)
+    imgs = {}
+    for name, o in (("off", base), ("on", base.replace(flicker=0.1, rolling_shutter_s=0.01))):
+        render_decay(spec, t, c, tmp_path / name, fps=60, camera=cam, options=o)
+        imgs[name] = [cv2.imread(str(p)).astype(float)
+                      for p in sorted((tmp_path / name).glob("frame_*.png"))]
+    H = cam.height_px
+    for i, (on, off) in enumerate(zip(imgs["on"], imgs["off"])):
+        for row in (5, 60, 115):
+            t_row = i / 60 + (row / (H - 1) - 0.5) * 0.01
+            expect = 1 + 0.1 * np.sinc(100 / 300) * np.sin(2 * np.pi * 100 * t_row)
+            ratio = on[row, :20].sum() / off[row, :20].sum()
+            assert ratio == pytest.approx(expect, abs=3e-3)

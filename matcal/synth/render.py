@@ -162,18 +162,23 @@ class _Composer:
             polys.append(_polygon_px(self.camera, self.scene, inner))
         return polys
 
-    def frame(self, sub_centerlines: list, index: int) -> np.ndarray:
-        """Render one frame from the centerlines of its exposure sub-frames -> uint8 BGR."""
+    def frame(self, sub_centerlines: list, index: int, t_s: float = 0.0,
+              row_weights: np.ndarray | None = None) -> np.ndarray:
+        """Render one frame -> uint8 BGR.
+
+        ``sub_centerlines`` are the shapes at the exposure's sub-frame times
+        (averaged: motion blur), or, with ``row_weights`` (H, K), the K
+        rolling-shutter time slices each image row mixes with those weights.
+        """
         polys = [self.strip_polys(c) for c in sub_centerlines]
         box = _box([p for ps in polys for p in ps], self.camera)
-        ss = self.opts.strip_supersample
         x0, y0, w, h = box
         img = self.paper.copy()
         if w > 0 and h > 0:
-            cov = apply_optics(_cover(None, box, ss, [ps[:1] for ps in polys]), self.opts)
+            cov = apply_optics(self._coverage(polys, 0, box, row_weights), self.opts)
             rim = 0.0
             if len(polys[0]) > 1:
-                inner = _cover(None, box, ss, [ps[1:] for ps in polys])
+                inner = self._coverage(polys, 1, box, row_weights)
                 rim = cov - apply_optics(inner, self.opts)
             self._composite(img[y0:y0 + h, x0:x0 + w], cov, rim, box)
         cx0, cy0, cw, ch = self.clamp_box
@@ -183,7 +188,30 @@ class _Composer:
             shade = np.linspace(1.0, 1.0 - self.opts.clamp_shading, ch, dtype=np.float32)[:, None, None]
             sub[:] = sub * (1 - a) + a * np.asarray(self.opts.clamp_bgr, np.float32) * shade
         img *= self.gain[..., None]
+        if self.opts.flicker > 0:
+            img *= self._flicker(t_s)[:, None, None]
         return self._sensor(img, index)
+
+    def _coverage(self, polys, which, box, row_weights):
+        ss = self.opts.strip_supersample
+        if row_weights is None:
+            return _cover(None, box, ss, [ps[which:which + 1] for ps in polys])
+        x0, y0, w, h = box
+        W = row_weights[y0:y0 + h]
+        cov = np.zeros((h, w), np.float32)
+        for k, ps in enumerate(polys):
+            if np.any(W[:, k] > 0):
+                cov += W[:, k:k + 1].astype(np.float32) * _cover(ps[which:which + 1], box, ss,
+                                                                   phase=k)
+        return cov
+
+    def _flicker(self, t_s: float) -> np.ndarray:
+        """Light level of each row, averaged over its exposure, (H,)."""
+        o, H = self.opts, self.camera.height_px
+        rows = t_s + (np.arange(H) / (H - 1) - 0.5) * o.rolling_shutter_s
+        om = 2 * np.pi * o.flicker_hz
+        avg = np.sinc(o.flicker_hz * o.shutter_s)          # np.sinc(x) = sin(pi x)/(pi x)
+        return (1.0 + o.flicker * avg * np.sin(om * rows)).astype(np.float32)
 
     def _composite(self, sub, cov, rim, box):
         x0, y0, w, h = box
@@ -303,11 +331,11 @@ def _check_outputs(out: Path, force: bool) -> None:
         _check_frame_dir(out)
 
 
-def _run_frames(composer, writer, frame_subs, force):
+def _run_frames(composer, writer, frame_subs, force, fps=1.0, row_weights=None):
     """Render and write each frame from an iterator of sub-frame centerline lists."""
     try:
         for i, subs in enumerate(frame_subs):
-            writer.write(composer.frame(subs, i))
+            writer.write(composer.frame(subs, i, t_s=i / fps, row_weights=row_weights))
         writer.commit(force)
     except BaseException:
         writer.abort()
@@ -448,7 +476,7 @@ def render_sag(spec, centerline_mm, out_path, camera: SynthCamera | None = None,
     writer = _Writer(out, fps, opts, (camera.width_px, camera.height_px), nf)
     truth = _build_truth("sag", spec, camera, scene, opts, eff, seed, out, writer.kind, fps,
                          t_s, c, {})
-    _run_frames(composer, writer, ([ci] for ci in c), force)
+    _run_frames(composer, writer, ([ci] for ci in c), force, fps=fps)
     _write_truth(truth, force)
     log.info("rendered sag %s (%d frames)", out, nf)
     return truth
@@ -462,6 +490,47 @@ def _interp_shapes(t_src, c_src, t):
     return (1 - w) * c_src[i] + w * c_src[i + 1]
 
 
+def _rolling_slices(H: int, R: float, S: float, speed_px_s: float, nsub: int):
+    """Time slices (K,) s about the frame time and row weights (H, K) of a rolling shutter.
+
+    Row ``y`` integrates ``[c_y - S/2, c_y + S/2]`` with
+    ``c_y = (y/(H-1) - 1/2) R``: each slice gets the overlap of its cell with
+    that window (a tent of one slice spacing when ``S = 0``); rows sum to 1.
+    """
+    span = R + S
+    if S > 0:
+        step = S / max(nsub, 1)
+    else:
+        step = 0.5 / speed_px_s if speed_px_s > 0 else span / 8
+    K = int(np.clip(np.ceil(span / step) + 1, 2, 96))
+    taus = np.linspace(-0.5 * span, 0.5 * span, K)
+    d = taus[1] - taus[0]
+    cy = (np.arange(H) / (H - 1) - 0.5) * R
+    if S > 0:
+        lo = np.maximum(taus[None, :] - d / 2, cy[:, None] - S / 2)
+        hi = np.minimum(taus[None, :] + d / 2, cy[:, None] + S / 2)
+        W = np.clip(hi - lo, 0.0, None)
+    else:
+        W = np.clip(1.0 - np.abs(taus[None, :] - cy[:, None]) / d, 0.0, None)
+    return taus, W / W.sum(axis=1, keepdims=True)
+
+
+def _exposure_truth(t, c, tv, taus, row_w, tip_px, opts, nsub, H) -> dict:
+    """Per-frame tip averaged over its row's exposure, and that row's time."""
+    tip = [np.interp(np.clip(t[0] + tv[:, None] + taus[None, :], t[0], t[-1]), t, c[:, -1, k])
+           for k in range(2)]
+    if row_w is None:
+        w = np.full((len(tv), len(taus)), 1.0 / len(taus))
+    else:
+        rows = np.clip(np.rint(tip_px[:, 1]).astype(int), 0, H - 1)
+        w = row_w[rows]
+    mean = np.stack([np.sum(w * tk, axis=1) for tk in tip], axis=-1)
+    row_t = tv + (tip_px[:, 1] / (H - 1) - 0.5) * opts.rolling_shutter_s
+    return {"motion_t0_s": float(t[0]), "blur_subframes": int(len(taus)),
+            "rolling_shutter_s": opts.rolling_shutter_s,
+            "tip_exposure_mean_mm": _r(mean), "tip_row_time_s": _r(row_t, 7)}
+
+
 def render_decay(spec, t_s, centerlines_mm, out_path, fps: float = 60.0,
                  camera: SynthCamera | None = None, effects=None, seed: int = 0, *,
                  options: RenderOptions | None = None, scene: Scene | None = None,
@@ -473,7 +542,10 @@ def render_decay(spec, t_s, centerlines_mm, out_path, fps: float = 60.0,
     averaged over sub-frames: motion blur; before ``t_s[0]`` the first shape is
     held, as a strip is held before release). Frames stop where the exposure
     would pass ``t_s[-1]``. Shapes between samples are interpolated linearly,
-    so sample ``t_s`` finer than the exposure.
+    so sample ``t_s`` finer than the exposure. With
+    ``options.rolling_shutter_s = R`` row ``y`` is exposed around
+    ``t_s[0] + i/fps + (y/(H-1) - 1/2) R`` (the truth's shapes are at the
+    middle row's time; ``tip_row_time_s`` gives the tip row's).
 
     Parameters
     ----------
@@ -506,7 +578,7 @@ def render_decay(spec, t_s, centerlines_mm, out_path, fps: float = 60.0,
     c = _check_centerlines(centerlines_mm, "centerlines_mm")
     if t.ndim != 1 or len(t) != len(c) or len(t) < 2 or np.any(np.diff(t) <= 0):
         raise InputError("t_s must be increasing with one time per centerline (nt >= 2)")
-    half = 0.5 * opts.shutter_s
+    half = 0.5 * (opts.shutter_s + opts.rolling_shutter_s)
     nf = int(np.floor((t[-1] - t[0] - half) * fps + 1e-9)) + 1
     if nf < 1:
         raise InputError("the motion is shorter than one frame")
@@ -515,23 +587,24 @@ def render_decay(spec, t_s, centerlines_mm, out_path, fps: float = 60.0,
     tip_px = camera.project(scene.to_paper(c[:, -1]), h_mm=scene.strip_depth_mm)
     speed = np.max(np.hypot(*np.diff(tip_px, axis=0).T) / np.diff(t)) if len(t) > 1 else 0.0
     nsub = _subframes(opts, speed, fps)
-    offs = (np.arange(nsub) + 0.5) / nsub - 0.5 if nsub > 1 else np.zeros(1)
+    H = camera.height_px
+    if opts.rolling_shutter_s > 0:
+        taus, row_w = _rolling_slices(H, opts.rolling_shutter_s, opts.shutter_s, speed, nsub)
+    else:
+        taus = ((np.arange(nsub) + 0.5) / nsub - 0.5) * opts.shutter_s if nsub > 1 else np.zeros(1)
+        row_w = None
 
     def subs():
         for i in range(nf):
-            yield list(_interp_shapes(t, c, t[0] + tv[i] + offs * opts.shutter_s))
+            yield list(_interp_shapes(t, c, t[0] + tv[i] + taus))
 
     composer = _Composer(spec, camera, scene, opts, seed)
     writer = _Writer(out, fps, opts, (camera.width_px, camera.height_px), nf)
-    tip_sub = np.stack([c[:, -1, k] for k in range(2)], axis=-1)          # (nt, 2)
-    t_sub = t[0] + tv[:, None] + offs[None, :] * opts.shutter_s           # (nf, nsub)
-    tip_mean = np.stack([np.interp(np.clip(t_sub, t[0], t[-1]), t, tip_sub[:, k]).mean(axis=1)
-                         for k in range(2)], axis=-1)
-    extra = {"motion_t0_s": float(t[0]), "blur_subframes": nsub,
-             "tip_exposure_mean_mm": _r(tip_mean), **(extra_truth or {})}
     truth = _build_truth("decay", spec, camera, scene, opts, eff, seed, out, writer.kind, fps,
-                         tv, frames_c, extra)
-    _run_frames(composer, writer, subs(), force)
+                         tv, frames_c, {})
+    truth.data.update(_exposure_truth(t, c, tv, taus, row_w, truth.tip_px, opts, nsub, H))
+    truth.data.update(extra_truth or {})
+    _run_frames(composer, writer, subs(), force, fps=fps, row_weights=row_w)
     _write_truth(truth, force)
     log.info("rendered decay %s (%d frames, %d sub-frames each)", out, nf, nsub)
     return truth

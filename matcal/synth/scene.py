@@ -204,6 +204,12 @@ class RenderOptions:
         sub-frame (at most 32).
     codec : str or None
         FourCC for video files; None: ``mp4v`` for .mp4, ``FFV1`` for .mkv/.avi.
+    rolling_shutter_s : float
+        Read-out time from the top to the bottom row (0: global shutter). Row
+        ``y`` of frame ``i`` is exposed around ``t_i + (y/(H-1) - 1/2) R``.
+    flicker, flicker_hz : float
+        Relative amplitude and frequency of the light's flicker (mains lamps:
+        100 or 120 Hz), averaged over each row's exposure.
     """
 
     supersample: int = 3
@@ -232,6 +238,9 @@ class RenderOptions:
     shutter_s: float = 1.0 / 120.0
     blur_subframes: int | None = None
     codec: str | None = None
+    rolling_shutter_s: float = 0.0
+    flicker: float = 0.0
+    flicker_hz: float = 100.0
 
     def __post_init__(self):
         if self.supersample < 1 or self.strip_supersample < 1:
@@ -242,6 +251,8 @@ class RenderOptions:
             raise InputError("noise levels must be >= 0")
         if self.optics_blur_px < 0:
             raise InputError(f"optics_blur_px must be >= 0, got {self.optics_blur_px}")
+        if self.rolling_shutter_s < 0 or not 0 <= self.flicker < 1 or self.flicker_hz <= 0:
+            raise InputError("rolling_shutter_s must be >= 0, flicker in [0, 1), flicker_hz > 0")
         if self.shutter_s < 0:
             raise InputError(f"shutter_s must be >= 0, got {self.shutter_s}")
 
@@ -391,7 +402,8 @@ def _inset_px(poly: np.ndarray, d: float) -> np.ndarray:
     return p + d * m
 
 
-def _cover(polys_px: list, box, ss: int, subframes: list | None = None) -> np.ndarray:
+def _cover(polys_px: list, box, ss: int, subframes: list | None = None,
+           phase: int | None = None) -> np.ndarray:
     """Area coverage (0-1) of filled pixel polygons in ``box`` = (x0, y0, w, h).
 
     Passes are filled with the sub-sample stagger ``_STAGGER`` (4 passes for a
@@ -405,9 +417,12 @@ def _cover(polys_px: list, box, ss: int, subframes: list | None = None) -> np.nd
     x0, y0, w, h = box
     shift = 8
     frames = subframes if subframes is not None else [polys_px]
-    if len(frames) % len(_STAGGER):                  # every stagger phase equally often
-        frames = [f for f in frames for _ in _STAGGER]
-    frames = [[p + _STAGGER[j % len(_STAGGER)] / ss for p in f] for j, f in enumerate(frames)]
+    if phase is not None:                            # one pass with a given stagger phase
+        frames = [[p + _STAGGER[phase % len(_STAGGER)] / ss for p in f] for f in frames]
+    else:
+        if len(frames) % len(_STAGGER):              # every stagger phase equally often
+            frames = [f for f in frames for _ in _STAGGER]
+        frames = [[p + _STAGGER[j % len(_STAGGER)] / ss for p in f] for j, f in enumerate(frames)]
     canvas = np.zeros((h * ss, w * ss), np.uint8)
     acc = np.zeros((h * ss, w * ss), np.uint16)
     for polys in frames:
