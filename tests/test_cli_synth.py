@@ -90,6 +90,11 @@ def test_decay_short_video(tmp_path):
     assert d["frames"]["count"] == 3
     assert d["motion"]["zeta"] == [0.02, 0.02]
     assert d["motion"]["q0_mm"] == pytest.approx([11.5, 1.15])
+    out = tmp_path / "r"
+    assert main(["synth", "decay", DECAY, "--E", "1e6", "--out", str(out), "--duration", "0.05",
+                 "--rolling-shutter-s", "0.01", "--flicker", "0.05", *SMALL]) == 0
+    d = json.loads((tmp_path / "r.truth.json").read_text())
+    assert d["rolling_shutter_s"] == 0.01 and d["render"]["flicker"] == 0.05
     assert 2.0 < d["motion"]["frequencies_hz"][0] < 2.8          # ~0.42 s period
 
 

@@ -45,6 +45,11 @@ def register(sub) -> None:
     p.add_argument("--look", choices=("opaque", "translucent"), default=None,
                    help="strip look (default from the material name)")
     p.add_argument("--shutter-s", type=float, default=None, help="exposure time, s")
+    p.add_argument("--rolling-shutter-s", type=float, default=None, metavar="S",
+                   help="rolling-shutter read-out time, top to bottom row, s (decay)")
+    p.add_argument("--flicker", type=float, default=None, metavar="A",
+                   help="relative light flicker amplitude (0-1)")
+    p.add_argument("--flicker-hz", type=float, default=None, help="flicker frequency, Hz (100)")
     p.add_argument("--duration", type=float, default=None, metavar="S",
                    help="video length, s (sag video default 1, decay default 3)")
     p.add_argument("--fps", type=float, default=None, help="frames/s (sag 30, decay 60)")
@@ -90,8 +95,9 @@ def _options(args):
         kw["read_noise"] = args.noise
         if args.noise == 0:
             kw["shot_noise"] = 0.0
-    if args.shutter_s is not None:
-        kw["shutter_s"] = args.shutter_s
+    for name in ("shutter_s", "rolling_shutter_s", "flicker", "flicker_hz"):
+        if getattr(args, name) is not None:
+            kw[name] = getattr(args, name)
     return RenderOptions(**kw)
 
 
