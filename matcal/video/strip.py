@@ -452,9 +452,9 @@ def measure_strip(image, camera, spec, step_mm: float = 0.5, look: str | None = 
 def _start_point(E, clamp: Clamp, w_exp):
     """First station just outside the clamp face, centred on the strip band.
 
-    Candidates are the strongest bands of ``E`` along a line parallel to the
-    face (within the face's extent); each is measured as opaque and as
-    translucent, and the best-contrast one of plausible width wins.
+    The line parallel to the face (within the face's extent) is probed every
+    quarter strip width; at each probe the band is measured as opaque and as
+    translucent, and the best-contrast band of plausible width wins.
     """
     x, y, bw, bh = clamp.box
     corners = np.array([[x, y], [x + bw, y], [x, y + bh], [x + bw, y + bh]], float)
@@ -466,16 +466,8 @@ def _start_point(E, clamp: Clamp, w_exp):
     pts = pts[inside]
     if len(pts) < 4:
         raise MeasurementError("strip not found at the clamp edge")
-    v = np.nan_to_num(_sample(E, pts))
-    k = max(int(2 * w_exp), 3)
-    sm = np.convolve(v, np.ones(k) / k, mode="same")
-    best, cand = None, []
-    for j in np.argsort(sm)[::-1]:
-        if len(cand) >= 8:
-            break
-        if all(abs(j - c) > k for c in cand):
-            cand.append(j)
-    for j in cand:
+    best = None
+    for j in range(0, len(pts), max(1, int(0.5 * w_exp))):     # probe every w/4 px
         for look in ("opaque", "translucent"):
             st = _measure_at(E, pts[j], clamp.normal, w_exp, look)
             if st is None or not (0.6 < st.width / w_exp < 1.4):
