@@ -30,3 +30,14 @@ def __getattr__(name):
     if mod is None:
         raise AttributeError(f"module 'matcal.solid' has no attribute {name!r}")
     return getattr(import_module(f".{mod}", __name__), name)
+
+# --- modal / transient / damping: further public names (modules modal.py,
+# --- transient.py, damping.py), also imported on first access.
+_LAZY.update({
+    "eigenmodes": "modal",
+    "integrate": "transient", "MechanicalSystem": "transient",
+    "GeneralizedAlpha": "transient", "TransientResult": "transient",
+    "strip_system": "transient",
+    "modal_damping_ratio": "damping", "complex_modal_frequency": "damping",
+    "complex_modulus_ratio": "damping", "parse_maxwell": "damping",
+})
