@@ -361,7 +361,7 @@ def _build_truth(kind, spec, camera, scene, opts, eff, seed, out, writer_kind, f
         "camera": camera.to_dict(),
         "scale": {
             "mm_per_px_paper": camera.mm_per_px(),
-            "mm_per_px_strip": camera.mm_per_px(h_mm=depth),
+            "mm_per_px_strip": camera.mm_per_px(camera.unproject(camera.principal, depth), depth),
             "mm_per_px_paper_at_clamp": camera.mm_per_px(origin_uv),
             "mm_per_px_strip_at_clamp": camera.mm_per_px(origin_uv, h_mm=depth),
             "strip_depth_mm": depth, "parallax_factor": camera.parallax_factor(depth),
