@@ -260,6 +260,13 @@ def test_decay_video_frame_count_and_timestamps(tmp_path, suffix):
     L = spec.geometry.free_length_mm
     assert np.allclose(tr.tip_mm[:, 0], L * np.sin(ang), atol=2e-3)
     assert not list(tmp_path.glob(".*"))                     # no staging leftovers
+    d = tr.data                                              # pixels: independent cv2 check
+    A, cv = np.asarray(d["scene"]["lab_to_paper"]), d["camera"]
+    uv = tr.centerlines_mm.reshape(-1, 2) @ A[:, :2].T + A[:, 2]
+    X = np.column_stack([uv[:, 0], -uv[:, 1], np.zeros(len(uv))])
+    ref, _ = cv2.projectPoints(X, np.array(cv["rvec"]), np.array(cv["tvec_mm"]),
+                               np.array(cv["K"]), np.array(cv["dist_coeffs"]))
+    assert np.abs(ref.reshape(-1, 2) - tr.centerlines_px.reshape(-1, 2)).max() < 1e-6
 
 
 def test_motion_blur_spreads_over_shutter_travel(tmp_path):
