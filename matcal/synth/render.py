@@ -28,9 +28,8 @@ from .scene import (RenderOptions, Scene, _box, _cover, _dense, _polygon_px, app
                     clamp_polygon_lab, default_scene, light_field, render_paper, strip_look,
                     strip_outline_lab)
 
-__all__ = ["Truth", "render_sag", "render_decay", "truth_path", "load_truth", "render_paper",
-           "apply_optics",
-           "default_camera", "prepare_scene"]
+__all__ = ["Truth", "render_sag", "render_decay", "truth_path", "load_truth",
+           "default_camera", "prepare_scene", "render_paper", "apply_optics"]
 
 log = logging.getLogger(__name__)
 
