@@ -465,3 +465,19 @@ def test_flicker_modulates_rows_by_the_exposure_averaged_light(tmp_path):
             expect = 1 + 0.1 * np.sinc(100 / 300) * np.sin(2 * np.pi * 100 * t_row)
             ratio = on[row, :20].sum() / off[row, :20].sum()
             assert ratio == pytest.approx(expect, abs=3e-3)
+
+
+def test_sensor_noise_variance_is_read_plus_shot(tmp_path):
+    """Two seeds, same scene: var(difference) = 2 (read^2 + shot * I)."""
+    spec = make_specimen("sag")
+    cam = default_camera(spec, width_px=320, height_px=180)
+    opts = RenderOptions.clean(read_noise=2.0, shot_noise=0.05)
+    c = _straight(30.0)
+    for s in (1, 2):
+        render_sag(spec, c, tmp_path / f"n{s}.png", camera=cam, options=opts, seed=s)
+    a, b = (cv2.imread(str(tmp_path / f"n{s}.png")).astype(float) for s in (1, 2))
+    mean = 0.5 * (a + b)
+    bright = mean > 200                                         # plain paper, red channel ~236
+    diff = (a - b)[bright]
+    expect = 2 * (2.0 ** 2 + 0.05 * mean[bright].mean()) + 2 / 12   # + rounding of both
+    assert diff.var() == pytest.approx(expect, rel=0.05)
