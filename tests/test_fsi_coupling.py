@@ -67,3 +67,69 @@ def test_fsi1_coarse_approaches_reference(fsi1_coarse):
     assert ux == pytest.approx(th.REFERENCE["FSI1"]["ux"], rel=0.15)
     assert 0 < uy < th.REFERENCE["FSI1"]["uy"]
     assert lift > 0
+
+
+def _energies(fsi, solid):
+    """Kinetic energy (fluid on the current mesh + solid), elastic energy (SVK), J/m."""
+    from skfem import Functional
+    from skfem.helpers import grad
+
+    def ke_fluid(w):
+        g = grad(w["um"])
+        J = (1 + g[0, 0]) * (1 + g[1, 1]) - g[0, 1] * g[1, 0]
+        return 0.5 * fsi.fluid.rho * J * dot(w["vel"], w["vel"])
+
+    ke = Functional(ke_fluid).assemble(fsi.bvf, vel=fsi.bvf.interpolate(fsi.v), um=fsi.bvf.interpolate(fsi.u))
+    ke += Functional(lambda w: 0.5 * solid.rho * dot(w["vel"], w["vel"])).assemble(
+        fsi.bvs, vel=fsi.bvs.interpolate(fsi.v))
+    mu = solid.E / (2 * (1 + solid.nu))
+    lam = solid.E * solid.nu / ((1 + solid.nu) * (1 - 2 * solid.nu))
+
+    def svk(w):
+        F = grad(w["u"]) + np.eye(2)[:, :, None, None]
+        E = 0.5 * (np.einsum("ki...,kj...->ij...", F, F) - np.eye(2)[:, :, None, None])
+        trE = E[0, 0] + E[1, 1]
+        return mu * np.einsum("ij...,ij...->...", E, E) + 0.5 * lam * trE ** 2
+
+    return ke, Functional(svk).assemble(fsi.bvs, u=fsi.bvs.interpolate(fsi.u))
+
+
+def _dissipation(fsi, v_old, v_new):
+    """Viscous dissipation rate 2 mu J sym(grad_x v_mid) : sym(grad_x v_mid) on the current mesh, W/m."""
+    from skfem import Functional
+    from skfem.helpers import grad, inv
+
+    def rate(w):
+        F = grad(w["um"]) + np.eye(2)[:, :, None, None]
+        J = F[0, 0] * F[1, 1] - F[0, 1] * F[1, 0]
+        gx = np.einsum("ik...,kj...->ij...", grad(w["vm"]), inv(F))
+        s = 0.5 * (gx + np.swapaxes(gx, 0, 1))
+        return 2 * fsi.fluid.mu * J * np.einsum("ij...,ij...->...", s, s)
+
+    return Functional(rate).assemble(fsi.bvf, vm=fsi.bvf.interpolate(0.5 * (v_old + v_new)),
+                                     um=fsi.bvf.interpolate(fsi.u))
+
+
+def test_free_oscillation_energy_balance():
+    """Released strip in a closed tank of viscous fluid: the loss of kinetic + elastic
+    energy over the run equals the time integral of the viscous dissipation."""
+    small_tank = fin_tank(GEOM, h_fin=0.0025, h_far=0.015)
+    still = lambda t, X: (np.zeros_like(X), np.zeros_like(X))  # noqa: E731
+    solid = SolidProperties(2e5, 0.4, 1000.0, material="svk")
+    fsi = MonolithicFSI(small_tank, FluidProperties(1000.0, 1e-3), solid,
+                        {n: still for n in ("walls", "open", "connector", "clamp")},
+                        dt=0.008, theta=0.5, pin_pressure=True, rtol=1e-10)
+    sd = fsi.solid_dofs
+    X = fsi.bv.doflocs[:, sd]
+    fsi.v[sd[sd % 2 == 1]] = 0.05 * (X[0, sd % 2 == 1] / GEOM.free_length) ** 2
+    fsi.vo[:] = fsi.v
+    fsi.step()  # the first step projects the initial field onto a divergence-free one
+    e0 = sum(_energies(fsi, solid))
+    lost = 0.0
+    for _ in range(12):
+        v_old = fsi.v.copy()
+        fsi.step()
+        lost += fsi.dt * _dissipation(fsi, v_old, fsi.v)
+    e1 = sum(_energies(fsi, solid))
+    assert e0 - e1 > 0.2 * e0  # a strongly damped oscillation: the check is not vacuous
+    assert e0 - e1 == pytest.approx(lost, rel=0.01)  # measured: 0.1 %

@@ -55,9 +55,9 @@ def vertex_area_ratio(mesh, u_vertices: np.ndarray) -> np.ndarray:
     return _areas(mesh.p + u_vertices, mesh.t) / _areas(mesh.p, mesh.t)
 
 
-def min_jacobian(basis, u: np.ndarray) -> float:
+def min_jacobian(basis, u: np.ndarray, interp=None) -> float:
     """Smallest det(I + grad u) over the quadrature points of ``basis``."""
-    g = basis.interpolate(u).grad
+    g = basis.interpolate(u).grad if interp is None else interp.gradient(u)
     J = (1 + g[0, 0]) * (1 + g[1, 1]) - g[0, 1] * g[1, 0]
     return float(J.min())
 
@@ -131,6 +131,9 @@ class MeshMotion:
         self._lu = splu(K[self.interior][:, self.interior].tocsc())
         self._fluid_basis = fb
         self._all_basis = self.basis
+        from .fluid import Interpolator
+
+        self._ip = Interpolator(self.basis)
 
     def extend(self, u: np.ndarray) -> np.ndarray:
         """Return ``u`` with the interior fluid dofs replaced by the extension.
@@ -148,7 +151,7 @@ class MeshMotion:
     def quality(self, u: np.ndarray) -> float:
         """Smallest of det(I + grad u) at quadrature points and the vertex area ratios."""
         uv = u[self.basis.nodal_dofs]  # (2, nvertices)
-        return min(min_jacobian(self._all_basis, u),
+        return min(min_jacobian(self._all_basis, u, self._ip),
                    float(vertex_area_ratio(self.basis.mesh, uv).min()))
 
     def update(self, u: np.ndarray, t: float) -> tuple[np.ndarray, float]:

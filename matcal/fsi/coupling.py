@@ -44,7 +44,7 @@ from skfem import Basis, ElementTriP1, ElementTriP2, ElementVector
 
 from ..errors import ConvergenceError, InputError
 from .ale import MeshMotion
-from .fluid import FluidProperties, jacobian_forms, residual_forms
+from .fluid import FluidProperties, Interpolator, jacobian_forms, point_fields, residual_forms
 
 __all__ = ["SolidProperties", "StepInfo", "MonolithicFSI"]
 
@@ -142,6 +142,7 @@ class MonolithicFSI:
     maxiter: int = 25
     vscale: float = 1e-4
     anderson: int = 5
+    refactor_after: int = 8
     t: float = 0.0
     _lu: object = field(default=None, repr=False)
 
@@ -155,6 +156,7 @@ class MonolithicFSI:
         self.bvf = Basis(mesh, ev, elements=fe)
         self.bpf = Basis(mesh, ElementTriP1(), elements=fe, quadrature=self.bvf.quadrature)
         self.nv, self.np_ = self.bv.N, self.bpf.N
+        self._ip = Interpolator(self.bvf)
         self.solid_dofs = np.zeros(0, dtype=np.int64)
         if len(se):
             if self.solid is None:
@@ -241,24 +243,22 @@ class MonolithicFSI:
         return r, A
 
     def _fluid_fields(self, v, vth, um):
-        bvf = self.bvf
-        return dict(um=bvf.interpolate(um), wm=bvf.interpolate((um - self.u) / self.dt),
-                    v=bvf.interpolate(v), vo=bvf.interpolate(self.vo), vth=bvf.interpolate(vth))
+        return point_fields(self.bvf, um, (um - self.u) / self.dt, v, self.vo, vth, self._ip)
 
     def residual(self, v, p, t_new, jac=False):
         """Residual (and optionally the Newton matrix) at the iterate (v, p)."""
         vth, um, uth, jmin = self._kinematics(v, t_new)
         fw = self._fluid_fields(v, vth, um)
         r_v, r_p = residual_forms(self.fluid, self.dt, self.theta)
-        rf = r_v.assemble(self.bvf, p=self.bpf.interpolate(p), **fw)
-        rp = r_p.assemble(self.bpf, v=fw["v"], um=fw["um"])
+        rf = r_v.assemble(self.bvf, p=np.asarray(self.bpf.interpolate(p)), **fw)
+        rp = r_p.assemble(self.bpf, **fw)
         R = np.concatenate([rf, rp])
         self._rf = rf
         K = None
         if jac:
             a_vv, b_pv = jacobian_forms(self.fluid, self.dt, self.theta)
             A = a_vv.assemble(self.bvf, **fw)
-            B = b_pv.assemble(self.bpf, self.bvf, um=fw["um"])
+            B = b_pv.assemble(self.bpf, self.bvf, **fw)
         if self.solid is not None:
             rs, As = self._solid_terms(v, vth, uth, jac)
             R[: self.nv] += rs
@@ -276,7 +276,8 @@ class MonolithicFSI:
         once and reused across iterations and steps; the missing mesh-geometry
         derivative makes the plain iteration converge linearly, and Anderson
         mixing of the last ``anderson`` increments restores fast convergence.
-        It is refactorised when the contraction per iteration exceeds 0.5.
+        It is refactorised when an iteration barely contracts (> 0.9) or after
+        ``refactor_after`` iterations in one step.
         """
         t0 = time.perf_counter()
         t_new = self.t + self.dt
@@ -310,8 +311,8 @@ class MonolithicFSI:
             x[fr] = xf + step
             vfree = fr < self.nv
             dv_new = float(np.abs(step[vfree]).max())
-            if np.isfinite(dv) and dv_new > 0.5 * dv and it > 2:
-                self._stale = True
+            if (np.isfinite(dv) and dv_new > 0.9 * dv and it > 3) or it == self.refactor_after:
+                self._stale = True  # slow contraction: the reused matrix is too far off
             dv = dv_new
             vref = max(np.abs(x[: self.nv]).max(), self.vscale)
             log.debug("t=%.5f it=%d |R|=%.3e |dv|=%.3e", t_new, it, res, dv)

@@ -31,7 +31,7 @@ import numpy as np
 from skfem import BilinearForm, LinearForm
 from skfem.helpers import det, dot, grad, inv, trace
 
-__all__ = ["FluidProperties", "jacobian_forms", "residual_forms", "ale_geometry",
+__all__ = ["FluidProperties", "jacobian_forms", "residual_forms", "ale_geometry", "point_fields", "Interpolator",
            "SteadyResult", "solve_steady", "body_force", "parabolic_inflow"]
 
 log = logging.getLogger(__name__)
@@ -63,28 +63,118 @@ def _mm(A, B):
     return np.einsum("ik...,kj...->ij...", A, B)
 
 
+def _mv(A, x):
+    return np.einsum("ij...,j...->i...", A, x)
+
+
 def _tr(A):
-    return np.einsum("ii...->...", A)
+    return A[0, 0] + A[1, 1]
 
 
-def ale_geometry(w):
-    """F^-1 and J at the quadrature points from the mesh displacement ``w['um']``.
+def _ddot(A, B):
+    return np.einsum("ij...,ij...->...", A, B)
+
+
+class _Memo:
+    """Per-basis-function tensors, reused while one assembly runs.
+
+    scikit-fem calls a bilinear form once per (trial, test) pair with the same
+    basis-function objects, so ``grad(phi) F^-1`` is computed once per function.
+    """
+
+    def __init__(self):
+        self._w, self._store = None, {}
+
+    def __call__(self, field, w, compute):
+        if w is not self._w:
+            self._w, self._store = w, {}
+        hit = self._store.get(id(field))
+        if hit is None or hit[0] is not field:
+            hit = (field, compute(field, w))
+            self._store[id(field)] = hit
+        return hit[1]
+
+
+def ale_geometry(grad_um: np.ndarray):
+    """F^-1 and J at the quadrature points from the mesh-displacement gradient.
+
+    Parameters
+    ----------
+    grad_um : (2, 2, nel, nq) ndarray
 
     Returns
     -------
     Finv : (2, 2, nel, nq) ndarray
     J : (nel, nq) ndarray
     """
-    gu = grad(w["um"])
-    F = gu + np.eye(2)[:, :, None, None]
+    F = grad_um + np.eye(2)[:, :, None, None]
     return inv(F), det(F)
+
+
+class Interpolator:
+    """Sparse operators from dofs to quadrature-point values and gradients.
+
+    Equivalent to ``basis.interpolate(x)`` for a vector basis but built once,
+    so an interpolation is six sparse mat-vecs.
+
+    Parameters
+    ----------
+    basis : skfem.Basis (ElementVector, 2D)
+    """
+
+    def __init__(self, basis):
+        from scipy.sparse import csr_matrix
+
+        nel, nq = basis.nelems, basis.X.shape[-1]
+        dofs = basis.element_dofs  # (nloc, nel)
+        rows = np.broadcast_to(np.arange(nel * nq).reshape(nel, nq)[None], (dofs.shape[0], nel, nq))
+        cols = np.broadcast_to(dofs[:, :, None], rows.shape)
+        shape = (nel * nq, basis.N)
+
+        def op(get):
+            data = np.stack([get(basis.basis[i][0]) for i in range(dofs.shape[0])])
+            return csr_matrix((data.ravel(), (rows.ravel(), cols.ravel())), shape=shape)
+
+        self.shape = (nel, nq)
+        self.val = [op(lambda f, c=c: np.asarray(f)[c]) for c in range(2)]
+        self.grad = [[op(lambda f, c=c, d=d: f.grad[c, d]) for d in range(2)] for c in range(2)]
+
+    def value(self, x: np.ndarray) -> np.ndarray:
+        """(2, nel, nq) values of the dof vector ``x``."""
+        return np.stack([(A @ x).reshape(self.shape) for A in self.val])
+
+    def gradient(self, x: np.ndarray) -> np.ndarray:
+        """(2, 2, nel, nq) gradients of the dof vector ``x``."""
+        return np.stack([np.stack([(A @ x).reshape(self.shape) for A in row]) for row in self.grad])
+
+
+def point_fields(basis_v, um, wm, v, vo, vth, interp: "Interpolator | None" = None) -> dict:
+    """Quadrature-point fields of one fluid state, computed once per assembly.
+
+    Parameters
+    ----------
+    basis_v : skfem.Basis (P2 vector, fluid elements)
+    um, wm, v, vo, vth : (N,) ndarray
+        Mesh displacement (m), mesh velocity (m/s), new, old and
+        theta-weighted velocity (m/s).
+    interp : Interpolator, optional
+        Prebuilt operators of ``basis_v`` (built here when missing).
+
+    Returns
+    -------
+    dict of ndarrays: ``Finv`` (2, 2, nel, nq), ``J``, ``c = vth - wm``,
+    ``gvth = grad_x vth``, ``v``, ``vo``, ``divv = div_x v``.
+    """
+    ip = Interpolator(basis_v) if interp is None else interp
+    Finv, J = ale_geometry(ip.gradient(um))
+    return dict(Finv=Finv, J=J, c=ip.value(vth - wm), gvth=_mm(ip.gradient(vth), Finv),
+                v=ip.value(v), vo=ip.value(vo), divv=_tr(_mm(ip.gradient(v), Finv)))
 
 
 def jacobian_forms(props: FluidProperties, dt: float | None, theta: float = 1.0):
     """Bilinear forms of the Newton matrix (mesh map frozen).
 
-    Fields expected in ``w``: ``um`` (mesh displacement), ``vth`` (v_theta),
-    ``wm`` (mesh velocity).
+    The forms read the fields of :func:`point_fields` (``Finv, J, c, gvth``).
 
     Returns
     -------
@@ -94,25 +184,25 @@ def jacobian_forms(props: FluidProperties, dt: float | None, theta: float = 1.0)
     """
     rho, mu, gam = props.rho, props.mu, props.grad_div
     th = 1.0 if dt is None else theta
+    memo = _Memo()
+
+    def gx(phi, w):
+        return _mm(grad(phi), np.asarray(w["Finv"]))
 
     @BilinearForm
     def a_vv(du, phi, w):
-        Finv, J = ale_geometry(w)
-        gdu, gphi = _mm(grad(du), Finv), _mm(grad(phi), Finv)
-        gv = _mm(grad(w["vth"]), Finv)
-        c = w["vth"] - w["wm"]
-        conv = np.einsum("ij...,j...->i...", gdu, c) + np.einsum("ij...,j...->i...", gv, du)
-        out = th * rho * dot(conv, phi) + th * mu * np.einsum("ij...,ij...->...", gdu + np.swapaxes(gdu, 0, 1), gphi)
+        gdu, gphi = memo(du, w, gx), memo(phi, w, gx)
+        conv = _mv(gdu, np.asarray(w["c"])) + _mv(np.asarray(w["gvth"]), np.asarray(du))
+        out = th * rho * dot(conv, phi) + th * mu * _ddot(gdu + np.swapaxes(gdu, 0, 1), gphi)
         if dt is not None:
             out = out + rho / dt * dot(du, phi)
         if gam:
             out = out + gam * _tr(gdu) * _tr(gphi)
-        return J * out
+        return np.asarray(w["J"]) * out
 
     @BilinearForm
     def b_pv(p, phi, w):
-        Finv, J = ale_geometry(w)
-        return -J * p * _tr(_mm(grad(phi), Finv))
+        return -np.asarray(w["J"]) * p * _tr(gx(phi, w))
 
     return a_vv, b_pv
 
@@ -120,9 +210,7 @@ def jacobian_forms(props: FluidProperties, dt: float | None, theta: float = 1.0)
 def residual_forms(props: FluidProperties, dt: float | None, theta: float = 1.0):
     """Linear forms of the residual.
 
-    Fields expected in ``w``: ``um``, ``wm``, ``v`` (new velocity), ``vth``
-    (theta-weighted velocity, = v when steady), ``vo`` (old velocity; ignored
-    when steady), ``p`` (pressure).
+    The forms read the fields of :func:`point_fields` and ``p`` (pressure values).
 
     Returns
     -------
@@ -130,27 +218,22 @@ def residual_forms(props: FluidProperties, dt: float | None, theta: float = 1.0)
         Momentum residual (velocity test functions), continuity residual.
     """
     rho, mu, gam = props.rho, props.mu, props.grad_div
-    th = 1.0 if dt is None else theta
 
     @LinearForm
     def r_v(phi, w):
-        Finv, J = ale_geometry(w)
-        v, vth = w["v"], w["vth"]
-        gv = _mm(grad(vth), Finv)
-        gphi = _mm(grad(phi), Finv)
-        conv = np.einsum("ij...,j...->i...", gv, vth - w["wm"])
-        out = rho * dot(conv, phi) + mu * np.einsum("ij...,ij...->...", gv + np.swapaxes(gv, 0, 1), gphi)
-        out = out - w["p"] * _tr(gphi)
+        J, gv = np.asarray(w["J"]), np.asarray(w["gvth"])
+        gphi = _mm(grad(phi), np.asarray(w["Finv"]))
+        out = rho * dot(_mv(gv, np.asarray(w["c"])), phi) + mu * _ddot(gv + np.swapaxes(gv, 0, 1), gphi)
+        out = out - np.asarray(w["p"]) * _tr(gphi)
         if dt is not None:
-            out = out + rho / dt * dot(v - w["vo"], phi)
+            out = out + rho / dt * dot(np.asarray(w["v"]) - np.asarray(w["vo"]), phi)
         if gam:
-            out = out + gam * _tr(_mm(grad(v), Finv)) * _tr(gphi)
+            out = out + gam * np.asarray(w["divv"]) * _tr(gphi)
         return J * out
 
     @LinearForm
     def r_p(q, w):
-        Finv, J = ale_geometry(w)
-        return -J * q * _tr(_mm(grad(w["v"]), Finv))
+        return -np.asarray(w["J"]) * q * np.asarray(w["divv"])
 
     return r_v, r_p
 
@@ -179,11 +262,6 @@ class SteadyResult:
     basis_p: object
     iterations: int
     residual_norms: tuple
-
-
-def _zero_fields(basis_v, nv):
-    z = basis_v.interpolate(np.zeros(nv))
-    return dict(um=z, wm=z, vo=z)
 
 
 def solve_steady(mesh, props: FluidProperties, dirichlet: dict, tol: float = 1e-10,
@@ -227,17 +305,18 @@ def solve_steady(mesh, props: FluidProperties, dirichlet: dict, tol: float = 1e-
     p = np.zeros(npr)
     a_vv, b_pv = jacobian_forms(props, None)
     r_v, r_p = residual_forms(props, None)
+    ip = Interpolator(bv)
     norms = []
     for it in range(maxiter):
-        base = _zero_fields(bv, nv)
-        fv = dict(base, vth=bv.interpolate(v), v=bv.interpolate(v), p=bp.interpolate(p))
-        R = np.concatenate([r_v.assemble(bv, **fv), r_p.assemble(bp, v=fv["v"], um=base["um"])])
+        z = np.zeros(nv)
+        fv = point_fields(bv, z, z, v, z, v, ip)
+        R = np.concatenate([r_v.assemble(bv, p=np.asarray(bp.interpolate(p)), **fv), r_p.assemble(bp, **fv)])
         norms.append(float(np.linalg.norm(R[free])))
         log.info("steady NS: iteration %d, residual %.3e", it, norms[-1])
         if norms[-1] <= tol * max(norms[0], 1e-300) or norms[-1] < 1e-14:
             return SteadyResult(v, p, bv, bp, it, tuple(norms))
         A = a_vv.assemble(bv, **fv)
-        B = b_pv.assemble(bp, bv, **base)
+        B = b_pv.assemble(bp, bv, **fv)
         K = bmat([[A, B], [B.T, None]], format="csc")
         dx = np.zeros(nv + npr)
         dx[free] = splu(K[free][:, free].tocsc()).solve(-R[free])
@@ -258,10 +337,9 @@ def body_force(result: SteadyResult, props: FluidProperties, boundary: str) -> n
     force : (2,) ndarray, N/m
     """
     bv, bp = result.basis_v, result.basis_p
-    base = _zero_fields(bv, bv.N)
+    z = np.zeros(bv.N)
     r_v, _ = residual_forms(props, None)
-    vf = bv.interpolate(result.v)
-    R = r_v.assemble(bv, **dict(base, v=vf, vth=vf, p=bp.interpolate(result.p)))
+    R = r_v.assemble(bv, p=np.asarray(bp.interpolate(result.p)), **point_fields(bv, z, z, result.v, z, result.v))
     ix = bv.get_dofs(boundary).all()
     comp = ix % 2
     return np.array([-R[ix[comp == k]].sum() for k in (0, 1)])
