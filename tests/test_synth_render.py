@@ -422,7 +422,7 @@ def test_rolling_shutter_skews_a_moving_strip(tmp_path):
     L = spec.geometry.free_length_mm
     cam = default_camera(spec, width_px=480, height_px=360)
     v, R, fps = 1500.0, 1 / 100, 50
-    t, c = _swing(L, T=0.1, dt=2e-4, speed_mm_s=v, t_mid=0.04)
+    t, c = _swing(L, T=0.05, dt=2e-4, speed_mm_s=v, t_mid=0.04)     # 3 frames
     opts = RenderOptions.clean(shutter_s=0.0, rolling_shutter_s=R, clamp_bgr=(226.0, 232.0, 236.0))
     tr = render_decay(spec, t, c, tmp_path / "r", fps=fps, camera=cam, options=opts)
     a = _coverage(cv2.imread(str(tmp_path / "r" / "frame_00002.png")),
