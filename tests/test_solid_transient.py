@@ -201,6 +201,30 @@ def test_nonconvergence_is_one_line():
     assert "\n" not in str(exc.value)
 
 
+# ---------------------------------------------------------------- modal damping predictions
+@pytest.mark.parametrize("damping", [Rayleigh(0.3, 0.002), KelvinVoigt(0.0064),
+                                     Maxwell(((0.5, 0.01),)), Maxwell(((1.0, 0.004),))])
+def test_modal_damping_ratio_matches_characteristic_roots(damping):
+    """Vectorised predictions vs numpy roots of each single-mode polynomial."""
+    from matcal.solid.damping import modal_damping_ratio
+    w = np.array([5.0, 15.0, 60.0, 150.0])
+    s = np.array([0.3, 0.7, 0.9, 1.0])
+    got = modal_damping_ratio(damping, w, s)
+    want = [_predicted_zeta(damping, wi, si) for wi, si in zip(w, s)]
+    np.testing.assert_allclose(got, want, rtol=1e-9)
+    assert modal_damping_ratio(None, w, s).tolist() == [0.0] * 4
+
+
+def test_damping_parameters_validated():
+    from matcal.solid.damping import parse_maxwell
+    for bad in (lambda: Rayleigh(-1.0, 0.0), lambda: KelvinVoigt(float("nan")),
+                lambda: Maxwell(()), lambda: Maxwell(((0.5, 0.0),)),
+                lambda: parse_maxwell(["0.5"])):
+        with pytest.raises(InputError):
+            bad()
+    assert parse_maxwell(["0.5:0.01", "2:0.1"]) == Maxwell(((0.5, 0.01), (2.0, 0.1)))
+
+
 # ---------------------------------------------------------------- the nonlinear strip
 def fit_two_modes(t, y, w1, w2):
     """Fit two damped sinusoids + offset; returns (zeta_1, wd_1) of the first."""

@@ -473,8 +473,8 @@ def _branch_form(axisymmetric: bool) -> LinearForm:
 
     @LinearForm
     def branch_force(v, w):
-        A = mul(np.swapaxes(w["F"].value, 0, 1), gradient3(v, w.x, axisymmetric))
-        return ddot(w["Q"].value, 0.5 * (A + np.swapaxes(A, 0, 1))) * weight(w.x, axisymmetric)
+        A = mul(np.swapaxes(np.asarray(w["F"]), 0, 1), gradient3(v, w.x, axisymmetric))
+        return ddot(np.asarray(w["Q"]), 0.5 * (A + np.swapaxes(A, 0, 1))) * weight(w.x, axisymmetric)
 
     return branch_force
 
