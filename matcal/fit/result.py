@@ -132,8 +132,8 @@ class Identifiability:
     ``relative_stderr`` : total stderr / |value|.
     ``max_correlation`` : largest |correlation| with another varied
     parameter, and ``correlated_with`` its name.
-    ``determined`` : False when the parameter is barely determined or not
-    separable from another one.
+    ``determined`` : False when the relative stderr (which already holds
+    the effect of correlations) reaches :data:`BARELY_DETERMINED_REL`.
     """
 
     sensitivity: float
@@ -179,6 +179,7 @@ class FitResult:
     nfev: int = 0
     success: bool = True
     message: str = ""
+    absolute_sigma: bool = False
 
     # ---------------------------------------------------------- statistics
     @property
@@ -244,7 +245,7 @@ class FitResult:
             others = [(abs(corr[i, j]), self.names[j]) for j in range(len(self.names)) if j != i]
             mc, cw = max(others) if others else (0.0, None)
             rel = p.relative_stderr
-            det = bool(rel < BARELY_DETERMINED_REL and mc < STRONG_CORRELATION)
+            det = bool(rel < BARELY_DETERMINED_REL)
             out[name] = Identifiability(sens, float(rel), float(mc), cw, det)
         return out
 
@@ -277,7 +278,7 @@ class FitResult:
     def _rebuilt(self, cov: np.ndarray, budget: dict) -> "FitResult":
         """New result with total covariance ``cov``: stderr, ci95, shares, warnings."""
         params = dict(self.params)
-        z = _ci_factor(self.dof)
+        z = _ci_factor(0 if self.absolute_sigma else self.dof)
         for i, n in enumerate(self.names):
             se = float(math.sqrt(max(cov[i, i], 0.0))) if np.isfinite(cov[i, i]) else math.inf
             p = params[n]
@@ -378,13 +379,16 @@ def _auto_warnings(res: FitResult) -> tuple:
     for i in range(len(res.names)):
         for j in range(i + 1, len(res.names)):
             if abs(c[i, j]) >= STRONG_CORRELATION:
+                idf = res.identifiability
+                weak = not (idf[res.names[i]].determined and idf[res.names[j]].determined)
                 out.append(f"{res.names[i]} and {res.names[j]} strongly correlated "
-                           f"(r = {c[i, j]:+.3f}): not separately determined")
+                           f"(r = {c[i, j]:+.3f})"
+                           + (": not separately determined" if weak else ""))
     return tuple(out)
 
 
 def covariance_from_jacobian(jac: np.ndarray, residual: np.ndarray,
-                             rcond: float = 1e-12) -> np.ndarray:
+                             rcond: float = 1e-12, absolute_sigma: bool = False) -> np.ndarray:
     """Statistical covariance ``s^2 (J^T J)^+`` of least-squares parameters.
 
     Parameters
@@ -393,6 +397,9 @@ def covariance_from_jacobian(jac: np.ndarray, residual: np.ndarray,
         d residual / d parameters at the solution.
     residual : (n,) ndarray
         Residual at the solution; ``s^2 = sum(r^2) / (n - k)``.
+    absolute_sigma : bool
+        The residual is already divided by known standard deviations: use
+        ``s^2 = 1`` (works with zero degrees of freedom too).
 
     Returns
     -------
@@ -404,7 +411,7 @@ def covariance_from_jacobian(jac: np.ndarray, residual: np.ndarray,
     n, k = J.shape
     r = np.asarray(residual, float)
     dof = n - k
-    s2 = float(r @ r) / dof if dof > 0 else math.inf
+    s2 = 1.0 if absolute_sigma else (float(r @ r) / dof if dof > 0 else math.inf)
     _, sv, vt = np.linalg.svd(J, full_matrices=False)
     keep = sv > rcond * (sv[0] if sv.size else 0.0)
     if sv.size == 0 or not keep.any():
@@ -451,7 +458,7 @@ def _numeric_jac(fun: Callable, x: np.ndarray, r0: np.ndarray, idx: np.ndarray) 
 def least_squares_fit(residual_fn: Callable[[np.ndarray], np.ndarray],
                       params: Sequence[Parameter], jac: Callable | None = None, *,
                       residual_unit: str = "", raise_on_failure: bool = True,
-                      **kwargs) -> FitResult:
+                      absolute_sigma: bool = False, **kwargs) -> FitResult:
     """Least squares over named, bounded parameters.
 
     Parameters
@@ -468,6 +475,9 @@ def least_squares_fit(residual_fn: Callable[[np.ndarray], np.ndarray],
         Unit of the residual, for reports.
     raise_on_failure : bool
         Raise :class:`ConvergenceError` when scipy reports no convergence.
+    absolute_sigma : bool
+        The residual is (data - model) / sigma with known sigma: covariance
+        ``(J^T J)^-1`` without the ``s^2`` scaling (allowed with dof = 0).
     **kwargs
         Passed to :func:`scipy.optimize.least_squares` (``x_scale``,
         ``loss``, ``f_scale``, ``max_nfev``, ``xtol``, ...).
@@ -517,7 +527,7 @@ def least_squares_fit(residual_fn: Callable[[np.ndarray], np.ndarray],
     J = np.asarray(sol.jac, float)
     if J.shape != (r.size, idx.size):
         J = _numeric_jac(lambda x: residual_fn(x), full(sol.x), r, idx)
-    cov = covariance_from_jacobian(J, r)
+    cov = covariance_from_jacobian(J, r, absolute_sigma=absolute_sigma)
     fitted = {}
     x_end = full(sol.x)
     for i, p in enumerate(params):
@@ -531,5 +541,6 @@ def least_squares_fit(residual_fn: Callable[[np.ndarray], np.ndarray],
     res = FitResult(params=fitted, names=names, covariance=cov, residual=r,
                     residual_unit=residual_unit, budget=budget, jacobian=J,
                     statistical_covariance=cov.copy(), nfev=int(sol.nfev),
-                    success=bool(sol.success), message=str(sol.message))
+                    success=bool(sol.success), message=str(sol.message),
+                    absolute_sigma=bool(absolute_sigma))
     return res._rebuilt(cov, budget)
