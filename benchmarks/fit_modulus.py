@@ -5,9 +5,11 @@
     python benchmarks/fit_modulus.py --video         # 10 s 60 fps 1280x720 video end to end
     python benchmarks/fit_modulus.py --coverage      # ci95 coverage over 60 noise seeds
     python benchmarks/fit_modulus.py --nuisances     # E error through the renderer with nuisances
+    python benchmarks/fit_modulus.py --creep         # a creep video: what the diagnosis finds
 
 Synthetic media are rendered once into ``$MATCAL_BENCH_DIR`` (default
-/tmp/matcal-bench). Prints figures and ratios; asserts nothing.
+/tmp/matcal-bench; delete it after the solid model changes: the renders are
+made from the solid's shape). Prints figures and ratios; asserts nothing.
 """
 from __future__ import annotations
 
@@ -74,6 +76,22 @@ def video():
     _shares("video 10 s, 60 fps, 1280x720 (8 frames fitted jointly)", wall, rec, 1.0e6)
 
 
+def creep():
+    """A sag video with the renderer's creep (tangent angles x (1 + 0.01 t)), 6 frames jointly."""
+    p = _render("creep_4s_10fps.mp4", "--size", "640x360", "--duration", "4", "--fps", "10",
+                "--effect", "creep=0.01")
+    rc, wall, rec = _run(p, "--frames", "6")
+    d = rec["diagnosis"]
+    t = rec["timing_s"]
+    eff = "; ".join(f"{e['name']} {e['value']:.4g} +- {e['stderr']:.2g} {e['unit']} (dBIC "
+                    f"{e['delta_bic']:.0f}, {e.get('confidence')})" for e in d["effects"])
+    print(f"creep video: E naive {d['before']['parameters']['E']:.6g} Pa, after "
+          f"{rec['parameters']['E']['value']:.6g} Pa; found {eff or 'none'}; rms "
+          f"{d['before']['residual_rms_mm']:.4f} -> {d['after']['residual_rms_mm']:.4f} mm "
+          f"(floor {d.get('noise_floor_mm')}); unexplained {d['unexplained_structure']}; fit "
+          f"{t['fit']:.2f} s, diagnosis {t.get('diagnose', 0):.2f} s")
+
+
 def coverage(n=60):
     from matcal.fit.modulus import Centerline, fit_modulus
     from test_fit_modulus import _ar1, make_specimen, truth_sag
@@ -111,10 +129,10 @@ def nuisances():
 
 def main():
     ap = argparse.ArgumentParser()
-    for k in ("photo", "video", "coverage", "nuisances"):
+    for k in ("photo", "video", "coverage", "nuisances", "creep"):
         ap.add_argument(f"--{k}", action="store_true")
     a = ap.parse_args()
-    every = not (a.photo or a.video or a.coverage or a.nuisances)
+    every = not (a.photo or a.video or a.coverage or a.nuisances or a.creep)
     if a.photo or every:
         photo()
     if a.video or every:
@@ -123,6 +141,8 @@ def main():
         coverage()
     if a.nuisances:
         nuisances()
+    if a.creep:
+        creep()
 
 
 

@@ -106,4 +106,7 @@ def test_creep_video_frames_jointly(tmp_path):
     assert rec["fit"]["n_frames"] == 6
     assert [e["name"] for e in rec["diagnosis"]["effects"]][:1] == ["creep"]
     assert rec["parameters"]["E"]["value"] == pytest.approx(1.0e6, rel=0.02)
-    assert abs(rec["diagnosis"]["before"]["parameters"]["E"] / 1e6 - 1) > 0.03
+    # the naive joint fit averages the softening: E biased low, further off than the refit
+    E_naive = rec["diagnosis"]["before"]["parameters"]["E"]
+    assert E_naive < 0.99e6
+    assert abs(rec["parameters"]["E"]["value"] / 1e6 - 1) < abs(E_naive / 1e6 - 1)

@@ -11,8 +11,10 @@ Algorithm (:func:`run_loop`)::
             n_eff = sum over residual pieces of n (1 - rho1) / (1 + rho1)
             dBIC  = n_eff ln(rss_trial / rss_current) + dk ln(n_eff)
             z     = |effect parameter - null| / stderr
-        accept the first whose refit has dBIC < threshold, z > z_min and a
-        separable parameter (|correlation| < 0.98 with every other)
+        accept the first whose refit has dBIC < threshold (both with the
+        residual's own variance and with the variance fixed at the noise
+        floor), z > z_min and a separable parameter (|correlation| < 0.98
+        with every other)
         current = its trial
     structure = assess_structure(current residual)  # runs + Ljung-Box vs noise floor
 
@@ -161,6 +163,25 @@ def _dbic(segments, k, current, rss=None) -> float:
     return n_eff * math.log(max(rss, 1e-300) / current.rss) + (k - current.k) * math.log(n_eff)
 
 
+def _dbic_floor(segments, k, current, floor, rss=None) -> float:
+    """dBIC with the noise variance fixed at the floor: ``-(RSS0 - RSS1)/floor^2 + dk ln n``.
+
+    The self-variance BIC of :func:`_dbic` can find "significant" structure
+    far below what the measurement resolves (a smoothed sub-pixel centerline
+    has a tiny scatter); this version asks whether the effect explains more
+    than the noise floor (with its resolution bound) could.
+    """
+    import numpy as np
+    if not floor > 0:
+        return -math.inf
+    if rss is None:
+        rss = float(sum(float(np.dot(s, s)) for s in segments))
+    frac = effective_frames(segments) / len(segments)
+    n_eff = sum(effective_n(s) for s in segments) * frac
+    gain = (current.rss - rss) * frac / floor ** 2
+    return -gain + (k - current.k) * math.log(n_eff)
+
+
 def effective_frames(segments) -> float:
     """m / (1 + (m - 1) rho) for m residual pieces with mean inter-piece correlation rho.
 
@@ -209,13 +230,15 @@ def run_loop(problem, candidates=None, *, max_effects: int = MAX_EFFECTS,
     current, chosen, found, trials = base, list(declared), [], []
     for rnd in range(max_effects):
         ranked = []
+        floor = _floor(current, min_floor)
         for name in cands:
             if name in chosen:
                 continue
             try:
                 if hasattr(problem, "screen"):
                     segs, k = problem.screen(current, name)
-                    ranked.append((_dbic(segs, k, current), name))
+                    ranked.append((max(_dbic(segs, k, current), _dbic_floor(segs, k, current, floor)),
+                                   name))
                 else:
                     ranked.append((-math.inf, name))
             except MatcalError as exc:
@@ -233,10 +256,13 @@ def run_loop(problem, candidates=None, *, max_effects: int = MAX_EFFECTS,
                 trials.append({"round": rnd + 1, "name": name, "error": str(exc)})
                 continue
             dbic = _dbic(t.segments, t.k, current, t.rss)
+            dbic_floor = _dbic_floor(t.segments, t.k, current, floor, t.rss)
             ev = problem.effect_value(t, name)
             mc = ev.get("max_correlation", 0.0)
-            ok = dbic < threshold and ev["z"] > z_min and mc < MAX_CORRELATION
+            ok = (dbic < threshold and dbic_floor < threshold and ev["z"] > z_min
+                  and mc < MAX_CORRELATION)
             trials.append({"round": rnd + 1, "name": name, "delta_bic": float(dbic),
+                           "delta_bic_floor": float(dbic_floor),
                            "z": _finite(ev["z"]), "max_correlation": float(mc), "rms": t.rms,
                            "accepted": False})
             log.info("diagnosis round %d: %s dBIC %.1f z %.1f", rnd + 1, name, dbic, ev["z"])

@@ -373,7 +373,7 @@ class SagProblem:
             return memo[key]
 
         raw = least_squares_fit(lambda x: rj(x)[0], params, jac=lambda x: rj(x)[1],
-                                residual_unit="mm", xtol=1e-10, ftol=1e-12, max_nfev=100,
+                                residual_unit="mm", xtol=1e-8, ftol=1e-10, max_nfev=100,
                                 raise_on_failure=True)
         x = np.array([raw.value(n) for n in names])
         r, J, projs = self.residual_jacobian(x, names)
