@@ -1,0 +1,559 @@
+"""Free-decay traces: read, isolate a mode, fit a damped sinusoid, backbone.
+
+A decay trace is a time series of one signal -- the tip displacement from a
+video (mm), or a laser/accelerometer signal from a lab sensor (any unit).
+:func:`analyse_trace` turns it into a :class:`DecayAnalysis`:
+
+1. **mode isolation** -- a zero-phase Butterworth band-pass (order 3, band in
+   Hz; default: the dominant spectral peak with a band of +-40 % around it);
+2. **damped-sinusoid fit** by least squares, on the raw signal when no band is
+   asked for (an offset is fitted) or on the band-passed signal otherwise::
+
+       x(t) = e^{-zeta w tau} (a cos(w_d tau) + b sin(w_d tau)) + c,
+       tau = t - t_start,  w_d = w sqrt(1 - zeta^2)
+
+   reported in the contract's convention: envelope
+   ``x0 exp(-zeta w tau) / sqrt(1 - zeta^2)`` (``x0`` the displacement a
+   release from rest at ``t_start`` would have), ``period_s = 2 pi / w_d``;
+3. **backbone** -- instantaneous amplitude, frequency and damping ratio cycle
+   by cycle from the extrema of the band-passed signal (one extremum per
+   half cycle, parabolic sub-sample refinement, filter edges trimmed):
+   local straight-line fits over ``2 * half_window + 1`` extrema of the
+   extremum times (half period) and of ``ln|extremum|`` (decay rate);
+4. **per-cycle log decrement** ``ln(A_k / A_{k+2})`` vs amplitude and a test
+   of amplitude dependence (least-squares slope of the per-cycle damping
+   ratio vs amplitude over non-overlapping cycles, with its significance).
+
+Amplitude everywhere is the |extremum| of the isolated mode in the signal's
+own unit (peak value, not peak-to-peak). For an acceleration or velocity
+trace frequency and damping are those of the displacement (one damped mode
+has the same exponent in all three).
+"""
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from .result import FitResult, Parameter, least_squares_fit
+
+__all__ = ["Trace", "Backbone", "AmplitudeDependence", "DecayAnalysis",
+           "read_trace", "analyse_trace", "bandpass", "dominant_frequency",
+           "KINDS", "DEFAULT_BAND_FRACTION"]
+
+log = logging.getLogger(__name__)
+
+KINDS = ("displacement", "velocity", "acceleration")
+#: default band: dominant peak frequency times (1 -+ this).
+DEFAULT_BAND_FRACTION = 0.4
+_TIME_NAMES = ("t_s", "time_s", "t", "time", "seconds", "s")
+
+
+# ------------------------------------------------------------------ reading
+@dataclass(frozen=True)
+class Trace:
+    """A measured signal: ``t_s`` (n,) s, ``x`` (n,) in ``unit``; ``kind``
+    is displacement / velocity / acceleration; ``column`` the source column."""
+
+    t_s: np.ndarray
+    x: np.ndarray
+    column: str
+    kind: str = "displacement"
+    unit: str = ""
+    path: str | None = None
+
+
+def _kind_unit(col: str) -> tuple[str, str]:
+    c = col.lower()
+    kind = ("acceleration" if "acc" in c else "velocity" if ("vel" in c or c.startswith("v_"))
+            else "displacement")
+    unit = ""
+    for suffix, u in (("_mm_s2", "mm/s^2"), ("_m_s2", "m/s^2"), ("_mm_s", "mm/s"),
+                      ("_m_s", "m/s"), ("_mm", "mm"), ("_um", "um"), ("_m", "m"), ("_g", "g")):
+        if c.endswith(suffix):
+            unit = u
+            break
+    return kind, unit
+
+
+def read_trace(path: str | Path, column: str | None = None,
+               time_column: str | None = None) -> Trace:
+    """Read a trace file (CSV or Parquet): a time column and one signal column.
+
+    Parameters
+    ----------
+    path : str or Path
+        ``.csv``/``.txt`` or ``.parquet``/``.pq``.
+    column : str, optional
+        Signal column; default the only numeric non-time column, or ``x_mm``
+        when the file is a matcal tip trace (``t_s, x_mm, y_mm, ...``).
+    time_column : str, optional
+        Time column (seconds); default the first of ``t_s, time_s, t, time``.
+
+    Raises
+    ------
+    InputError
+        Missing/unreadable file, no time column, ambiguous or non-numeric
+        signal column, fewer than 20 samples, non-increasing time.
+    """
+    import pandas as pd
+
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(f"trace file not found: {p}")
+    try:
+        df = (pd.read_parquet(p) if p.suffix.lower() in (".parquet", ".pq")
+              else pd.read_csv(p, comment="#"))
+    except Exception as exc:  # pandas raises many types
+        raise InputError(f"cannot read trace {p.name}: {type(exc).__name__}: "
+                         f"{str(exc).splitlines()[0] if str(exc) else ''}") from None
+    cols = {c.lower(): c for c in df.columns}
+    if time_column is None:
+        time_column = next((cols[n] for n in _TIME_NAMES if n in cols), None)
+        if time_column is None:
+            raise InputError(f"{p.name}: no time column (expected one of {list(_TIME_NAMES[:4])}"
+                             f" or --time-column); columns are {list(df.columns)}")
+    elif time_column not in df.columns:
+        raise InputError(f"{p.name}: no column {time_column!r}; columns are {list(df.columns)}")
+    numeric = [c for c in df.columns if c != time_column and pd.api.types.is_numeric_dtype(df[c])]
+    if column is None:
+        cand = [c for c in numeric if c.lower() not in ("quality", "frame", "index")]
+        if "x_mm" in cand:
+            column = "x_mm"
+        elif len(cand) == 1:
+            column = cand[0]
+        elif not cand:
+            raise InputError(f"{p.name}: no numeric signal column besides {time_column!r}")
+        else:
+            raise InputError(f"{p.name}: several signal columns {cand}; choose one")
+    elif column not in df.columns:
+        raise InputError(f"{p.name}: no column {column!r}; columns are {list(df.columns)}")
+    elif column not in numeric:
+        raise InputError(f"{p.name}: column {column!r} is not numeric")
+    t = df[time_column].to_numpy(float)
+    x = df[column].to_numpy(float)
+    ok = np.isfinite(t) & np.isfinite(x)
+    t, x = t[ok], x[ok]
+    _check_series(t, x, p.name)
+    kind, unit = _kind_unit(column)
+    return Trace(t, x, column, kind, unit, str(p))
+
+
+def _check_series(t: np.ndarray, x: np.ndarray, what: str = "trace") -> None:
+    if t.ndim != 1 or x.shape != t.shape:
+        raise InputError(f"{what}: time and signal must be 1-D arrays of equal length")
+    if t.size < 20:
+        raise InputError(f"{what}: only {t.size} samples; a decay needs at least 20")
+    if not np.all(np.isfinite(t)) or not np.all(np.isfinite(x)):
+        raise InputError(f"{what}: non-finite values in time or signal")
+    if np.any(np.diff(t) <= 0):
+        raise InputError(f"{what}: time must increase strictly")
+
+
+# ------------------------------------------------------------ mode isolation
+def _uniform(t: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+    """Resample onto a uniform grid when sampling jitters by more than 1 %."""
+    dt = np.diff(t)
+    step = float(np.median(dt))
+    if np.max(np.abs(dt - step)) <= 0.01 * step:
+        return t, x, 1.0 / step
+    tu = np.arange(t[0], t[-1] + 0.5 * step, step)
+    tu = tu[tu <= t[-1]]
+    return tu, np.interp(tu, t, x), 1.0 / step
+
+
+def dominant_frequency(t_s: np.ndarray, x: np.ndarray, fmin_hz: float | None = None) -> float:
+    """Frequency (Hz) of the largest spectral peak above ``fmin_hz``.
+
+    Hann window, 8x zero padding, parabolic peak refinement; ``fmin_hz``
+    defaults to 2 / duration (so a drift is not taken for a mode).
+    """
+    t, y, fs = _uniform(np.asarray(t_s, float), np.asarray(x, float))
+    y = y - np.mean(y)
+    n = 8 * y.size
+    spec = np.abs(np.fft.rfft(y * np.hanning(y.size), n))
+    f = np.fft.rfftfreq(n, 1.0 / fs)
+    fmin = 2.0 / (t[-1] - t[0]) if fmin_hz is None else fmin_hz
+    spec[f < fmin] = 0.0
+    k = int(np.argmax(spec))
+    if 0 < k < spec.size - 1:
+        a, b, c = np.log(spec[k - 1:k + 2] + 1e-300)
+        den = a - 2 * b + c
+        k = k + (0.5 * (a - c) / den if den < 0 else 0.0)
+    return float(k * fs / n)
+
+
+def bandpass(x: np.ndarray, fs_hz: float, band_hz: tuple[float, float], order: int = 3) -> np.ndarray:
+    """Zero-phase Butterworth band-pass (``sosfiltfilt``) of ``x`` (n,)."""
+    from scipy.signal import butter, sosfiltfilt
+
+    lo, hi = band_hz
+    sos = butter(order, [lo, hi], btype="bandpass", fs=fs_hz, output="sos")
+    return sosfiltfilt(sos, x - np.mean(x))
+
+
+def _check_band(band, fs: float) -> tuple[float, float]:
+    lo, hi = float(band[0]), float(band[1])
+    if not (0 < lo < hi):
+        raise InputError(f"bad band {lo}:{hi} Hz: need 0 < LO < HI")
+    if hi >= 0.5 * fs:
+        raise InputError(f"bad band {lo}:{hi} Hz: HI must be below the Nyquist "
+                         f"frequency {0.5 * fs:.4g} Hz of this trace")
+    return lo, hi
+
+
+# ------------------------------------------------------------------ results
+@dataclass(frozen=True)
+class Backbone:
+    """Instantaneous decay properties, one point per half cycle.
+
+    ``t_s``, ``amplitude`` (signal unit), ``frequency_hz`` (damped),
+    ``damping_ratio``: (m,) ndarrays, in time order.
+    """
+
+    t_s: np.ndarray
+    amplitude: np.ndarray
+    frequency_hz: np.ndarray
+    damping_ratio: np.ndarray
+
+    def at(self, amplitude: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(frequency_hz, damping_ratio) linearly interpolated at ``amplitude``."""
+        o = np.argsort(self.amplitude)
+        a = self.amplitude[o]
+        return (np.interp(amplitude, a, self.frequency_hz[o], left=np.nan, right=np.nan),
+                np.interp(amplitude, a, self.damping_ratio[o], left=np.nan, right=np.nan))
+
+    def to_record(self) -> dict:
+        """``{"amplitude": [...], "frequency_hz": [...], "damping_ratio": [...]}``."""
+        return {"amplitude": [float(v) for v in self.amplitude],
+                "frequency_hz": [float(v) for v in self.frequency_hz],
+                "damping_ratio": [float(v) for v in self.damping_ratio]}
+
+
+@dataclass(frozen=True)
+class AmplitudeDependence:
+    """Least-squares line ``zeta = zeta_0 + slope * amplitude`` over cycles.
+
+    ``slope`` in 1/(signal unit) with ``slope_stderr``, two-sided
+    ``p_value`` of slope = 0, ``relative_change`` = slope * (amplitude range)
+    / mean zeta; ``amplitude_dependent`` when p < 1e-3 and
+    |relative_change| > 0.1.
+    """
+
+    zeta_0: float
+    slope: float
+    slope_stderr: float
+    p_value: float
+    relative_change: float
+    amplitude_dependent: bool
+    n_cycles: int
+
+    def to_record(self) -> dict:
+        return {"slope_per_unit": self.slope, "slope_stderr": self.slope_stderr,
+                "p_value": self.p_value, "relative_change": self.relative_change,
+                "zeta_0": self.zeta_0, "n_cycles": self.n_cycles}
+
+
+@dataclass(frozen=True)
+class DecayAnalysis:
+    """Outcome of :func:`analyse_trace`.
+
+    Scalars: ``period_s`` (damped), ``frequency_hz`` (damped),
+    ``natural_frequency_hz`` (w / 2 pi), ``damping_ratio``, ``x0`` (contract
+    envelope convention, signal unit), ``residual_rms`` (signal unit),
+    ``band_hz`` (used band or None), ``kind``, ``unit``.
+    Arrays: ``t_s`` (n,) the fitted window, ``signal`` (n,) the fitted data
+    (band-passed when a band was given), ``fitted`` (n,) the model curve,
+    ``log_decrement`` / ``log_decrement_amplitude`` (c,) per cycle.
+    ``fit`` holds the FitResult (``frequency_hz``, ``zeta``, ``a``, ``b``,
+    ``offset``) with stderr; ``backbone`` and ``amplitude_dependence`` as
+    documented in their classes.
+    """
+
+    period_s: float
+    frequency_hz: float
+    natural_frequency_hz: float
+    damping_ratio: float
+    x0: float
+    phase_rad: float
+    offset: float
+    residual_rms: float
+    band_hz: tuple | None
+    kind: str
+    unit: str
+    t_s: np.ndarray
+    signal: np.ndarray
+    fitted: np.ndarray
+    backbone: Backbone
+    log_decrement: np.ndarray
+    log_decrement_amplitude: np.ndarray
+    amplitude_dependence: AmplitudeDependence | None
+    fit: FitResult
+
+    @property
+    def period_stderr_s(self) -> float:
+        f, sf = self.frequency_hz, self.fit.stderr("frequency_hz")
+        return float(sf / f ** 2)
+
+    @property
+    def damping_ratio_stderr(self) -> float:
+        return float(self.fit.stderr("zeta"))
+
+    @property
+    def omega_rad_s(self) -> float:
+        """Undamped modal angular frequency w (rad/s)."""
+        return 2.0 * math.pi * self.natural_frequency_hz
+
+    def envelope(self, t_s: np.ndarray) -> np.ndarray:
+        """Contract envelope ``x0 exp(-zeta w (t - t_start)) / sqrt(1 - zeta^2)``."""
+        z = self.damping_ratio
+        return (self.x0 * np.exp(-z * self.omega_rad_s * (np.asarray(t_s) - self.t_s[0]))
+                / math.sqrt(1.0 - z * z))
+
+    def to_record(self) -> dict:
+        """The calibration record's ``measurement`` block for this decay."""
+        out = {"period_s": self.period_s, "period_stderr_s": self.period_stderr_s,
+               "frequency_hz": self.frequency_hz,
+               "natural_frequency_hz": self.natural_frequency_hz,
+               "damping_ratio": self.damping_ratio,
+               "damping_ratio_stderr": self.damping_ratio_stderr,
+               "x0": self.x0, "signal_kind": self.kind, "signal_unit": self.unit,
+               "band_hz": list(self.band_hz) if self.band_hz else None,
+               "residual_rms": self.residual_rms,
+               "backbone": self.backbone.to_record(),
+               "log_decrement": {"amplitude": self.log_decrement_amplitude.tolist(),
+                                 "delta": self.log_decrement.tolist()}}
+        dep = self.amplitude_dependence
+        out["amplitude_dependent"] = bool(dep.amplitude_dependent) if dep else None
+        out["amplitude_dependence"] = dep.to_record() if dep else None
+        return out
+
+
+# ----------------------------------------------------------------- analysis
+def _extrema(t: np.ndarray, y: np.ndarray, raw: np.ndarray | None = None,
+             half_width: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """One extremum per half cycle of ``y`` (between its zero crossings).
+
+    Each extremum is refined by a least-squares parabola through the
+    ``2 * half_width + 1`` samples of ``raw`` (default ``y``) around it.
+    Returns times (s) and signed values, alternating in sign.
+    """
+    raw = y if raw is None else raw
+    s = np.signbit(y)
+    cross = np.flatnonzero(s[1:] != s[:-1]) + 1
+    m = max(1, int(half_width))
+    u = np.arange(-m, m + 1, dtype=float)
+    V = np.column_stack([np.ones_like(u), u, u * u])
+    P = np.linalg.pinv(V)
+    dt = t[1] - t[0]
+    tp, vp = [], []
+    for i0, i1 in zip(cross[:-1], cross[1:]):
+        if i1 - i0 < 3:
+            continue
+        k = i0 + int(np.argmax(np.abs(y[i0:i1])))
+        if k - m < 0 or k + m >= y.size:
+            continue
+        c0, c1, c2 = P @ raw[k - m:k + m + 1]
+        d = -c1 / (2 * c2) if c2 != 0 else 0.0
+        if abs(d) > m:
+            d, val = 0.0, raw[k]
+        else:
+            val = c0 + c1 * d + c2 * d * d
+        tp.append(t[k] + d * dt)
+        vp.append(val)
+    tp, vp = np.asarray(tp), np.asarray(vp)
+    if tp.size > 1:                       # keep a strictly alternating sequence
+        ok = np.r_[True, np.signbit(vp[1:]) != np.signbit(vp[:-1])]
+        tp, vp = tp[ok], vp[ok]
+    return tp, vp
+
+
+def _backbone(tp: np.ndarray, vp: np.ndarray, half_window: int) -> Backbone:
+    """Local straight-line fits over 2*half_window+1 extrema."""
+    h = half_window
+    n = tp.size
+    amp, fr, ze, tt = [], [], [], []
+    idx = np.arange(-h, h + 1, dtype=float)
+    for k in range(h, n - h):
+        sl = slice(k - h, k + h + 1)
+        half_period = np.polyfit(idx, tp[sl], 1)[0]
+        slope, icpt = np.polyfit(tp[sl] - tp[k], np.log(np.abs(vp[sl])), 1)
+        wd = math.pi / half_period
+        ze.append(-slope / math.hypot(wd, slope))
+        fr.append(wd / (2 * math.pi))
+        amp.append(math.exp(icpt))
+        tt.append(tp[k])
+    return Backbone(np.asarray(tt), np.asarray(amp), np.asarray(fr), np.asarray(ze))
+
+
+def _log_decrement(vp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    a = np.abs(vp)
+    delta = np.log(a[:-2] / a[2:])
+    return delta, np.sqrt(a[:-2] * a[2:])
+
+
+def _amplitude_dependence(delta: np.ndarray, amp: np.ndarray) -> AmplitudeDependence | None:
+    """Slope of the per-cycle zeta vs amplitude over non-overlapping cycles."""
+    from scipy.stats import t as student
+
+    d, a = delta[::2], amp[::2]
+    if d.size < 5:
+        return None
+    z = d / np.sqrt(4 * math.pi ** 2 + d * d)
+    A = np.column_stack([np.ones_like(a), a])
+    coef, *_ = np.linalg.lstsq(A, z, rcond=None)
+    r = z - A @ coef
+    dof = z.size - 2
+    s2 = float(r @ r) / dof
+    cov = s2 * np.linalg.inv(A.T @ A)
+    se = math.sqrt(cov[1, 1])
+    tstat = coef[1] / se if se > 0 else math.inf
+    p = float(2 * student.sf(abs(tstat), dof))
+    rel = float(coef[1] * (a.max() - a.min()) / np.mean(z)) if np.mean(z) != 0 else math.inf
+    return AmplitudeDependence(float(coef[0]), float(coef[1]), float(se), p, rel,
+                               bool(p < 1e-3 and abs(rel) > 0.1), int(z.size))
+
+
+def _sinusoid_fit(t: np.ndarray, y: np.ndarray, f0: float, z0: float, unit: str) -> FitResult:
+    """Least squares of the damped sinusoid with offset on (t, y)."""
+    tau = t - t[0]
+
+    def basis(f, z):
+        w = 2 * math.pi * f / math.sqrt(max(1 - z * z, 1e-12))
+        e = np.exp(-z * w * tau)
+        return e * np.cos(2 * math.pi * f * tau), e * np.sin(2 * math.pi * f * tau)
+
+    c, s = basis(f0, z0)
+    lin = np.linalg.lstsq(np.column_stack([c, s, np.ones_like(c)]), y, rcond=None)[0]
+
+    def resid(p):
+        c, s = basis(p[0], p[1])
+        return p[2] * c + p[3] * s + p[4] - y
+
+    def jac(p):
+        f, z, a, b = p[:4]
+        c, s = basis(f, z)
+        w = 2 * math.pi * f / math.sqrt(1 - z * z)
+        wt = 2 * math.pi * tau
+        dc_df = -z * w / f * tau * c - wt * np.sin(2 * math.pi * f * tau) * np.exp(-z * w * tau)
+        ds_df = -z * w / f * tau * s + wt * np.cos(2 * math.pi * f * tau) * np.exp(-z * w * tau)
+        dzw_dz = 2 * math.pi * f / (1 - z * z) ** 1.5
+        return np.column_stack([a * dc_df + b * ds_df,
+                                -dzw_dz * tau * (a * c + b * s), c, s, np.ones_like(c)])
+
+    span = abs(lin[0]) + abs(lin[1]) + np.ptp(y) + 1e-30
+    params = [Parameter("frequency_hz", f0, min=0.5 * f0, max=1.5 * f0, unit="Hz"),
+              Parameter("zeta", z0, min=-0.2, max=0.9, unit="1"),
+              Parameter("a", lin[0], min=-10 * span, max=10 * span, unit=unit),
+              Parameter("b", lin[1], min=-10 * span, max=10 * span, unit=unit),
+              Parameter("offset", lin[2], unit=unit)]
+    return least_squares_fit(resid, params, jac=jac, residual_unit=unit, xtol=1e-12,
+                             ftol=1e-12, gtol=1e-12, max_nfev=400)
+
+
+def analyse_trace(t_s: np.ndarray, x: np.ndarray, band: tuple[float, float] | None = None,
+                  kind: str = "displacement", unit: str = "",
+                  half_window: int = 2) -> DecayAnalysis:
+    """Period, damping ratio and backbone of a free decay.
+
+    Parameters
+    ----------
+    t_s : (n,) ndarray, s
+        Strictly increasing sample times (resampled to uniform if jittery).
+    x : (n,) ndarray
+        Signal in ``unit`` (displacement, velocity or acceleration: ``kind``).
+    band : (lo_hz, hi_hz), optional
+        Mode to isolate. Default: the dominant spectral peak f_p with the
+        band f_p (1 -+ 0.4); then the sinusoid is fitted to the raw signal.
+    half_window : int
+        Backbone points use 2*half_window+1 consecutive extrema (default 2:
+        two cycles).
+
+    Raises
+    ------
+    InputError
+        Bad arrays, bad band, unknown kind, or the trace is not a decay
+        (no oscillation well above the noise, fewer than 3 cycles, a
+        growing or non-decaying amplitude).
+    """
+    if kind not in KINDS:
+        raise InputError(f"unknown signal kind {kind!r}; use one of {list(KINDS)}")
+    t = np.asarray(t_s, float)
+    xv = np.asarray(x, float)
+    _check_series(t, xv)
+    t, xv, fs = _uniform(t, xv)
+    if np.ptp(xv) == 0:
+        raise InputError("not a decay: the trace is constant")
+    given = band is not None
+    if given:
+        lo, hi = _check_band(band, fs)
+    else:
+        fp = dominant_frequency(t, xv)
+        lo, hi = fp * (1 - DEFAULT_BAND_FRACTION), min(fp * (1 + DEFAULT_BAND_FRACTION), 0.45 * fs)
+        if fp <= 0 or lo >= hi:
+            raise InputError("not a decay: no oscillation found in the trace")
+    yf = bandpass(xv, fs, (lo, hi))
+    trim = 4.0 / (hi - lo) if given else 0.0    # band-pass edge ringing, s
+    keep = (t >= t[0] + trim) & (t <= t[-1] - trim)
+    if keep.sum() < 20:
+        raise InputError(f"trace too short ({t[-1] - t[0]:.3g} s) for the band {lo:.4g}:{hi:.4g} Hz")
+    hw = max(1, int(round(fs / (8.0 * 0.5 * (lo + hi)))))   # +-1/8 period
+    tp, vp = _extrema(t[keep], yf[keep], half_width=hw)
+    if tp.size < 6:
+        raise InputError(f"not a decay: only {tp.size // 2} oscillation cycles found "
+                         f"in the band {lo:.4g}:{hi:.4g} Hz")
+    f0 = 0.5 / np.mean(np.diff(tp))
+    mid = slice(tp.size // 4, max(tp.size // 4 + 3, 3 * tp.size // 4))
+    delta, _ = _log_decrement(vp[mid])
+    z0 = float(np.clip(np.median(delta) / (2 * math.pi), 1e-4, 0.5))
+    step = max(1, int(fs / (40.0 * hi))) if given else 1   # band-limited: 40 samples/cycle do
+    tw, yw = (t[keep][::step], yf[keep][::step]) if given else (t, xv)
+    fit = _sinusoid_fit(tw, yw, f0, z0, unit)
+    if given:                                    # band-passed residual is coloured:
+        ratio = max(1.0, 0.5 * fs / step / (hi - lo))   # ~ samples per independent one
+        fit = fit._rebuilt(fit.covariance * ratio, fit.budget)
+    else:
+        r2 = 1.0 - np.var(fit.residual) / np.var(xv)
+        if r2 >= 0.9:                            # one dominant mode: refine on the raw signal
+            tp, vp = _extrema(t, yf, raw=xv - fit.value("offset"), half_width=hw)
+        else:                                    # several modes: filtered, edges trimmed
+            trim = 4.0 / (hi - lo)
+            keep = (t >= t[0] + trim) & (t <= t[-1] - trim)
+            tp, vp = _extrema(t[keep], yf[keep], half_width=hw)
+            log.warning("the trace holds more than one mode (R^2 %.2f of one damped "
+                        "sinusoid); consider --band", r2)
+        if tp.size < 6:
+            raise InputError(f"not a decay: only {tp.size // 2} oscillation cycles found")
+    delta, damp = _log_decrement(vp)
+    return _assemble(fit, tw, yw, tp, vp, delta, damp, (lo, hi) if given else None,
+                     kind, unit, half_window)
+
+
+def _assemble(fit, tw, yw, tp, vp, delta, damp, band, kind, unit, half_window) -> DecayAnalysis:
+    f, z = fit.value("frequency_hz"), fit.value("zeta")
+    a, b, c = fit.value("a"), fit.value("b"), fit.value("offset")
+    amp0 = math.hypot(a, b)
+    fitted = fit.residual + yw
+    rms = fit.rms
+    if not amp0 > 3.0 * rms:
+        raise InputError(f"not a decay: the fitted oscillation ({amp0:.3g} {unit}) is not "
+                         f"well above the residual ({rms:.3g} {unit})".replace("  ", " "))
+    zse = fit.stderr("zeta")
+    if not (z > 0 and z > 2 * zse):
+        raise InputError(f"not a decay: the amplitude does not decrease (damping ratio "
+                         f"{z:.3g} +- {zse:.2g})")
+    wn = 2 * math.pi * f / math.sqrt(1 - z * z)
+    x0 = amp0 * math.sqrt(1 - z * z)
+    phase = math.atan2(-b, a)
+    bb = _backbone(tp, vp, half_window)
+    dep = _amplitude_dependence(delta, damp)
+    log.info("decay: f_d %.6g Hz, zeta %.4g, %d backbone points", f, z, bb.t_s.size)
+    return DecayAnalysis(period_s=1.0 / f, frequency_hz=f, natural_frequency_hz=wn / (2 * math.pi),
+                         damping_ratio=z, x0=x0, phase_rad=phase, offset=c, residual_rms=rms,
+                         band_hz=band, kind=kind, unit=unit, t_s=tw, signal=yw, fitted=fitted,
+                         backbone=bb, log_decrement=delta, log_decrement_amplitude=damp,
+                         amplitude_dependence=dep, fit=fit)

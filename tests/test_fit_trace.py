@@ -1,0 +1,259 @@
+"""matcal.fit.trace: reading traces, damped-sinusoid fit, backbone, real data."""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from matcal.errors import InputError
+from matcal.fit.result import Parameter, least_squares_fit
+from matcal.fit.trace import analyse_trace, dominant_frequency, read_trace
+
+REAL = Path(__file__).resolve().parents[1].parent / "shared" / "reference" / "real"
+
+
+def damped(t, f_d, zeta, x0=10.0, phase=0.0, offset=0.0):
+    """Release-from-rest solution in the contract convention (x0 at t = 0 for phase 0)."""
+    wn = 2 * math.pi * f_d / math.sqrt(1 - zeta ** 2)
+    psi = math.atan(zeta / math.sqrt(1 - zeta ** 2))
+    return (x0 / math.sqrt(1 - zeta ** 2) * np.exp(-zeta * wn * t)
+            * np.cos(2 * math.pi * f_d * t - psi + phase) + offset)
+
+
+@pytest.mark.parametrize("f_d,zeta,noise,fps,dur", [
+    (2.353, 0.0138, 0.05, 60.0, 8.0),     # thesis-like video trace, mm
+    (2.353, 0.0138, 0.0, 60.0, 8.0),
+    (4.1, 0.03, 0.1, 120.0, 5.0),
+    (1.2, 0.005, 0.02, 30.0, 20.0),
+])
+def test_single_mode_period_and_zeta(f_d, zeta, noise, fps, dur):
+    rng = np.random.default_rng(7)
+    t = np.arange(0.0, dur, 1.0 / fps)
+    x = damped(t, f_d, zeta, x0=11.5, offset=0.4) + noise * rng.standard_normal(t.size)
+    d = analyse_trace(t, x, unit="mm")
+    assert d.period_s == pytest.approx(1.0 / f_d, rel=1e-3)
+    assert d.damping_ratio == pytest.approx(zeta, rel=0.03)
+    assert d.x0 == pytest.approx(11.5, rel=0.02)
+    assert d.offset == pytest.approx(0.4, abs=0.05)
+    if noise == 0:
+        assert d.damping_ratio == pytest.approx(zeta, rel=1e-4)
+        assert abs(d.backbone.damping_ratio / zeta - 1).max() < 0.02
+    # the envelope helper uses the contract convention
+    np.testing.assert_allclose(d.envelope(d.t_s[:1]), [11.5 / math.sqrt(1 - zeta ** 2)],
+                               rtol=0.02)
+
+
+def test_zeta_interval_covers_truth_over_seeds():
+    hits, n = 0, 20
+    for seed in range(n):
+        rng = np.random.default_rng(seed)
+        t = np.arange(0.0, 8.0, 1 / 60)
+        x = damped(t, 2.353, 0.0138, 11.5) + 0.1 * rng.standard_normal(t.size)
+        d = analyse_trace(t, x)
+        lo, hi = d.fit.params["zeta"].ci95
+        hits += lo <= 0.0138 <= hi
+    assert hits >= 17
+
+
+def amplitude_dependent_decay(t, f0, kf, z0, cz, a0):
+    """Decay with zeta(A) = z0 + cz*A and f(A) = f0*(1 + kf*A), integrated exactly.
+
+    dA/dt = -zeta(A) w A with w = 2 pi f0 has the closed form below; the phase
+    is the running integral of 2 pi f(A(t)) on a fine grid.
+    """
+    w = 2 * math.pi * f0
+    e = np.exp(-z0 * w * t)
+    A = z0 * a0 * e / (z0 + cz * a0 * (1 - e))
+    fine = np.linspace(t[0], t[-1], 20 * t.size)
+    ef = np.exp(-z0 * w * fine)
+    Af = z0 * a0 * ef / (z0 + cz * a0 * (1 - ef))
+    om = 2 * math.pi * f0 * (1 + kf * Af)
+    ph = np.concatenate([[0.0], np.cumsum(0.5 * (om[1:] + om[:-1]) * np.diff(fine))])
+    return A * np.cos(np.interp(t, fine, ph))
+
+
+def test_backbone_of_amplitude_dependent_decay():
+    f0, kf, z0, cz, a0 = 20.0, 2e-4, 0.002, 1e-4, 40.0
+    t = np.arange(0.0, 12.0, 1 / 1000.0)
+    x = amplitude_dependent_decay(t, f0, kf, z0, cz, a0)
+    d = analyse_trace(t, x)
+    bb = d.backbone
+    for amp in (30.0, 15.0, 5.0):
+        f, z = bb.at(amp)
+        assert z == pytest.approx(z0 + cz * amp, rel=0.03)
+        assert f == pytest.approx(f0 * (1 + kf * amp), rel=2e-4)
+    dep = d.amplitude_dependence
+    assert dep.amplitude_dependent
+    assert dep.slope == pytest.approx(cz, rel=0.05)
+    # the log decrement grows with amplitude, as the diagnosis expects for air drag
+    big = d.log_decrement_amplitude > 20
+    small = d.log_decrement_amplitude < 8
+    assert d.log_decrement[big].mean() > 1.5 * d.log_decrement[small].mean()
+
+
+def test_linear_decay_is_not_flagged_amplitude_dependent():
+    flagged = 0
+    for seed in range(10):
+        rng = np.random.default_rng(100 + seed)
+        t = np.arange(0.0, 8.0, 1 / 60)
+        x = damped(t, 2.353, 0.0138, 11.5) + 0.05 * rng.standard_normal(t.size)
+        flagged += analyse_trace(t, x).amplitude_dependence.amplitude_dependent
+    assert flagged <= 1
+
+
+def test_multimode_trace_with_band():
+    fs = 5000.0
+    t = np.arange(0.0, 2.0, 1 / fs)
+    rng = np.random.default_rng(3)
+    x = (damped(t, 151.0, 0.003, 5.0) + damped(t, 556.0, 0.004, 12.0, phase=1.0)
+         + damped(t, 1128.0, 0.002, 4.0, phase=2.0) + 0.05 * rng.standard_normal(t.size))
+    # the largest spectral peak: the slowly decaying 151 Hz mode holds the most energy
+    assert dominant_frequency(t, x) == pytest.approx(151.0, rel=2e-3)
+    d = analyse_trace(t, x, band=(141.0, 161.0), kind="acceleration")
+    assert d.period_s == pytest.approx(1 / 151.0, rel=1e-3)
+    assert d.damping_ratio == pytest.approx(0.003, rel=0.03)
+    f, z = d.backbone.at(2.0)
+    assert f == pytest.approx(151.0, rel=1e-3) and z == pytest.approx(0.003, rel=0.05)
+    assert not d.amplitude_dependence.amplitude_dependent
+    assert d.band_hz == (141.0, 161.0)
+
+
+@pytest.mark.parametrize("case", ["flat", "noise", "growing", "constant", "short"])
+def test_not_a_decay(case):
+    rng = np.random.default_rng(0)
+    t = np.arange(0.0, 8.0, 1 / 60)
+    if case == "flat":            # a sag video's tip: still, with pixel noise and a slow creep
+        x = -40.0 + 0.05 * t + 0.03 * rng.standard_normal(t.size)
+    elif case == "noise":
+        x = rng.standard_normal(t.size)
+    elif case == "growing":
+        x = damped(t, 2.0, -0.01, 1.0)
+    elif case == "constant":
+        x = np.full(t.size, 3.0)
+    else:
+        t, x = t[:10], damped(t[:10], 2.0, 0.01)
+    with pytest.raises(InputError, match="decay|samples"):
+        analyse_trace(t, x)
+
+
+@pytest.mark.parametrize("band", [(160.0, 140.0), (0.0, 10.0), (100.0, 3000.0)])
+def test_bad_band(band):
+    t = np.arange(0.0, 1.0, 1 / 5000.0)
+    with pytest.raises(InputError, match="band"):
+        analyse_trace(t, damped(t, 150.0, 0.003), band=band)
+
+
+def test_read_trace_csv_parquet_and_columns(tmp_path):
+    t = np.arange(0.0, 4.0, 1 / 60)
+    x = damped(t, 2.0, 0.02)
+    df = pd.DataFrame({"t_s": t, "x_mm": x, "y_mm": -95 + 0 * t, "quality": 1.0})
+    df.to_csv(tmp_path / "tip.csv", index=False)
+    df.to_parquet(tmp_path / "tip.parquet")
+    for name in ("tip.csv", "tip.parquet"):
+        tr = read_trace(tmp_path / name)
+        assert tr.column == "x_mm" and tr.unit == "mm" and tr.kind == "displacement"
+        np.testing.assert_allclose(tr.x, x)
+    pd.DataFrame({"time": t, "accel_g": x}).to_csv(tmp_path / "acc.csv", index=False)
+    tr = read_trace(tmp_path / "acc.csv")
+    assert tr.kind == "acceleration" and tr.column == "accel_g"
+    pd.DataFrame({"t_s": t, "a": x, "b": x}).to_csv(tmp_path / "two.csv", index=False)
+    with pytest.raises(InputError, match="several signal columns"):
+        read_trace(tmp_path / "two.csv")
+    assert read_trace(tmp_path / "two.csv", column="b").column == "b"
+    pd.DataFrame({"a": t, "b": x}).to_csv(tmp_path / "notime.csv", index=False)
+    with pytest.raises(InputError, match="no time column"):
+        read_trace(tmp_path / "notime.csv")
+    assert read_trace(tmp_path / "notime.csv", time_column="a").column == "b"
+    with pytest.raises(InputError, match="not found"):
+        read_trace(tmp_path / "missing.csv")
+    (tmp_path / "junk.parquet").write_bytes(b"not parquet")
+    with pytest.raises(InputError, match="cannot read"):
+        read_trace(tmp_path / "junk.parquet")
+    pd.DataFrame({"t_s": t[::-1], "x": x}).to_csv(tmp_path / "back.csv", index=False)
+    with pytest.raises(InputError, match="increase"):
+        read_trace(tmp_path / "back.csv")
+
+
+def test_jittered_timestamps_are_resampled():
+    rng = np.random.default_rng(5)
+    t = np.arange(0.0, 8.0, 1 / 60) + rng.uniform(-0.002, 0.002, 480)
+    t[0] = 0.0
+    d = analyse_trace(t, damped(t, 2.353, 0.0138, 11.5))
+    assert d.period_s == pytest.approx(1 / 2.353, rel=1e-3)
+    assert d.damping_ratio == pytest.approx(0.0138, rel=0.03)
+
+
+# ------------------------------------------------------------------ real data
+def _pff():
+    if not (REAL / "lms_decay.csv").is_file():
+        pytest.skip(f"real reference data not found at {REAL} (shared/reference/real)")
+    ref = json.loads((REAL / "lms_pff_results.json").read_text())["pff"]
+    return {k: np.asarray(v) for k, v in ref.items()}
+
+
+@pytest.fixture(scope="module")
+def lms_analysis():
+    if not (REAL / "lms_decay.csv").is_file():
+        pytest.skip(f"real reference data not found at {REAL} (shared/reference/real)")
+    tr = read_trace(REAL / "lms_decay.csv")
+    keep = tr.t_s >= 0.0
+    return tr, analyse_trace(tr.t_s[keep], tr.x[keep], band=(143.9, 163.9), kind=tr.kind)
+
+
+@pytest.mark.parametrize("amp", [40.0, 12.0])
+def test_real_backbone_agrees_with_published_pff(lms_analysis, amp):
+    """Jin et al. (2020) PFF backbone of the same signal, interpolated at amp."""
+    ref = _pff()
+    o = np.argsort(ref["Amp"])
+    f_ref = np.interp(amp, ref["Amp"][o], ref["Freq"][o])
+    z_ref = np.interp(amp, ref["Amp"][o], ref["Damp"][o])
+    f, z = lms_analysis[1].backbone.at(amp)
+    assert f == pytest.approx(f_ref, rel=1e-3)
+    assert z == pytest.approx(z_ref, rel=0.15)
+
+
+@pytest.mark.slow
+def test_real_backbone_at_100_against_filter_free_fit(lms_analysis):
+    """At amplitude ~100 the published PFF estimate sits 20-25 % below ours; an
+    independent estimate without any band-pass -- a least-squares fit of eight
+    damped sinusoids to the raw signal in a window around that amplitude --
+    agrees with ours (docs/validation.md)."""
+    tr, d = lms_analysis
+    win = (tr.t_s >= 0.2) & (tr.t_s < 0.32)
+    t, x = tr.t_s[win], tr.x[win]
+    tau = t - t.mean()
+    freqs = [151.0, 556.0, 1128.0, 1500.0, 2652.0, 2877.0, 2800.0, 623.0]
+
+    def basis(p):
+        cols = [np.ones_like(tau)]
+        for k in range(len(freqs)):
+            e = np.exp(-p[2 * k + 1] * 2 * np.pi * p[2 * k] * tau)
+            cols += [e * np.cos(2 * np.pi * p[2 * k] * tau), e * np.sin(2 * np.pi * p[2 * k] * tau)]
+        return np.column_stack(cols)
+
+    def resid(p):               # variable projection: amplitudes by linear least squares
+        B = basis(p)
+        return B @ np.linalg.lstsq(B, x, rcond=None)[0] - x
+
+    params = []
+    for k, f in enumerate(freqs):
+        params += [Parameter(f"f{k}", f, min=f - 15, max=f + 15),
+                   Parameter(f"z{k}", 0.003, min=-0.05, max=0.2)]
+    res = least_squares_fit(resid, params, raise_on_failure=False)
+    B = basis([res.value(p.name) for p in params])
+    c = np.linalg.lstsq(B, x, rcond=None)[0]
+    amp_ind = math.hypot(c[1], c[2])
+    f_ind, z_ind = res.value("f0"), res.value("z0")
+    f, z = d.backbone.at(amp_ind)
+    assert 90 < amp_ind < 115
+    assert f == pytest.approx(f_ind, rel=2e-4)
+    assert z == pytest.approx(z_ind, rel=0.05)
+
+
+def test_real_decay_is_amplitude_dependent(lms_analysis):
+    dep = lms_analysis[1].amplitude_dependence
+    assert dep.amplitude_dependent and dep.slope > 0 and dep.p_value < 1e-6
