@@ -75,3 +75,161 @@ def test_nonconvergence_reports_load_fraction():
     model = StripModel.from_dimensions(1.0, 0.001, nu=0.3, density_kg_m3=1000.0, nx=4)
     with pytest.raises(ConvergenceError, match=r"last converged load fraction \d\.\d{4}"):
         solve_static(model, 1.0, tip_load_N=[0.0, -1e6])
+
+
+# ---------------------------------------------------------------- verification
+from scipy.integrate import solve_bvp          # noqa: E402
+
+from matcal.solid import newton                # noqa: E402
+
+RHO, G = 1000.0, 9.81
+
+
+def _modulus_for(kappa, L, h, nu, plane="strain"):
+    """E giving the load number kappa = w L^3 / EI' (EI' with the plane-strain factor)."""
+    factor = 1.0 / (1.0 - nu ** 2) if plane == "strain" else 1.0
+    return RHO * G * h * L ** 3 / kappa * 12.0 / (h ** 3 * factor)
+
+
+@pytest.mark.parametrize("plane, nu", [("strain", 0.3), ("strain", 0.49), ("stress", 0.49)])
+def test_small_load_matches_euler_bernoulli(plane, nu):
+    L, h = 0.1, 0.001                       # L/h = 100: shear and root effects < 0.2 %
+    E = _modulus_for(1e-3, L, h, nu, plane)
+    model = StripModel.from_dimensions(L, h, nu=nu, density_kg_m3=RHO, plane=plane)
+    st = solve_static(model, E)
+    EI = E * h ** 3 / 12.0 / ((1 - nu ** 2) if plane == "strain" else 1.0)
+    w_eb = RHO * G * h * L ** 4 / (8.0 * EI)
+    assert abs(-st.tip_mm[1] * 1e-3 / w_eb - 1.0) < 5e-3
+
+
+def _heavy_elastica_tip(kappa):
+    """Inextensible heavy cantilever: psi'' = -kappa (1 - s) cos psi, psi(0) = 0, psi'(1) = 0.
+
+    psi is the droop angle; returns the tip (x, y)/L with y up. Continuation in kappa.
+    """
+    s = np.linspace(0.0, 1.0, 201)
+    y = np.vstack([np.zeros_like(s), np.zeros_like(s), s, np.zeros_like(s)])
+    for k in np.linspace(kappa / 8, kappa, 8):
+        sol = solve_bvp(lambda s, y: np.vstack([y[1], -k * (1 - s) * np.cos(y[0]),
+                                                np.cos(y[0]), -np.sin(y[0])]),
+                        lambda a, b: np.array([a[0], b[1], a[2], a[3]]), s, y, tol=1e-8,
+                        max_nodes=100000)
+        assert sol.success
+        y = sol.sol(s)
+    return y[2:, -1]
+
+
+@pytest.mark.parametrize("kappa", [5.0, 20.0, 40.0])
+def test_heavy_elastica(kappa):
+    # L/h = 50: the FE strip also stretches (axial strain ~ kappa (h/L)^2 / 12 ~ 1e-3
+    # at kappa = 40) and shears; the inextensible elastica neglects both.
+    L, h, nu = 0.1, 0.002, 0.3
+    model = StripModel.from_dimensions(L, h, nu=nu, density_kg_m3=RHO)
+    st = solve_static(model, _modulus_for(kappa, L, h, nu))
+    ref = _heavy_elastica_tip(kappa)
+    assert np.abs(st.tip_mm * 1e-3 / L - ref).max() < 3e-3
+    assert st.tip_mm[1] < 0
+
+
+def test_mixed_formulation_does_not_lock_displacement_formulation_does():
+    L, h = 0.1, 0.002
+    E = _modulus_for(0.1, L, h, 0.0)
+    nus = np.array([0.49, 0.495, 0.499])
+
+    def tip(nu, formulation):
+        m = StripModel.from_dimensions(L, h, nu=nu, density_kg_m3=RHO,
+                                       formulation=formulation, nx=10, ny=2)
+        return -solve_static(m, E).tip_mm[1]
+
+    mixed = [tip(nu, "mixed") for nu in nus]
+    trend = np.polyval(np.polyfit(nus, mixed, 2), 0.4999)
+    assert abs(tip(0.4999, "mixed") / trend - 1) < 1e-2
+    # same coarse mesh, displacement-only: far too stiff, and worse as nu -> 1/2
+    ratio_49 = tip(0.49, "displacement") / mixed[0]
+    ratio_4999 = tip(0.4999, "displacement") / tip(0.4999, "mixed")
+    assert ratio_4999 < 0.9 and ratio_4999 < ratio_49
+
+
+def test_turek_hron_csm1():
+    # flag 0.35 x 0.02 m attached to the cylinder (r = 0.05): the root follows the arc
+    r, mu, nu = 0.05, 0.5e6, 0.4
+    model = StripModel.from_dimensions(
+        0.35, 0.02, nu=nu, density_kg_m3=1000.0, material="svk", nx=35, ny=2,
+        clamp_edge=lambda Y: np.sqrt(r ** 2 - Y ** 2) - r)
+    st = solve_static(model, 2 * mu * (1 + nu), gravity=2.0)
+    ux, uy = st.tip_mm * 1e-3 - [0.35, 0.0]
+    assert abs(ux / -7.187e-3 - 1) < 1e-2
+    assert abs(uy / -66.10e-3 - 1) < 1e-2
+
+
+def _timoshenko_cantilever(P, L, D, E, nu):
+    """Exact plane-strain displacement of a cantilever with a parabolic end shear P (N/m).
+
+    Timoshenko & Goodier's solution with plane-strain constants; clamp at x = 0,
+    load at x = L, y across the depth D. Returns u(x, y) -> (2, ...) array.
+    """
+    Ep, nup = E / (1 - nu ** 2), nu / (1 - nu)
+    I = D ** 3 / 12.0
+
+    def u(x, y):
+        ux = -P * y / (6 * Ep * I) * ((6 * L - 3 * x) * x + (2 + nup) * (y ** 2 - D ** 2 / 4))
+        uy = P / (6 * Ep * I) * (3 * nup * y ** 2 * (L - x) + (4 + 5 * nup) * D ** 2 * x / 4
+                                  + (3 * L - x) * x ** 2)
+        return np.array([ux, uy])
+    return u
+
+
+def _stress_of(u, x, y, E, nu, d=1e-6):
+    """Plane-strain linear stress (sxx, syy, sxy) of a displacement field by central differences."""
+    gx = (u(x + d, y) - u(x - d, y)) / (2 * d)
+    gy = (u(x, y + d) - u(x, y - d)) / (2 * d)
+    mu, lam = E / (2 * (1 + nu)), E * nu / ((1 + nu) * (1 - 2 * nu))
+    exx, eyy, exy = gx[0], gy[1], 0.5 * (gx[1] + gy[0])
+    return lam * (exx + eyy) + 2 * mu * exx, lam * (exx + eyy) + 2 * mu * eyy, 2 * mu * exy
+
+
+@pytest.mark.parametrize("formulation", ["displacement", "mixed"])
+def test_mesh_convergence_rate(formulation):
+    from skfem import FacetBasis, LinearForm, asm
+
+    L, D, E, nu = 1.0, 0.1, 1.0e6, 0.3
+    P = -1e-6 * E * D ** 3 / L ** 2          # tiny load: the large-strain model is linear here
+    exact = _timoshenko_cantilever(P, L, D, E, nu)
+    # the field really is an elasticity solution: balance in the interior, free long edges
+    xs, ys = np.meshgrid(np.linspace(0.2, 0.8, 4), np.linspace(-D / 3, D / 3, 3))
+    d = 1e-4
+    s_xp, s_xm = _stress_of(exact, xs + d, ys, E, nu), _stress_of(exact, xs - d, ys, E, nu)
+    s_yp, s_ym = _stress_of(exact, xs, ys + d, E, nu), _stress_of(exact, xs, ys - d, E, nu)
+    div_x = (s_xp[0] - s_xm[0] + s_yp[2] - s_ym[2]) / (2 * d)
+    div_y = (s_xp[2] - s_xm[2] + s_yp[1] - s_ym[1]) / (2 * d)
+    scale = abs(P) / D ** 2
+    assert np.abs(div_x).max() < 1e-3 * scale and np.abs(div_y).max() < 1e-3 * scale
+    top = _stress_of(exact, xs, D / 2 + 0 * xs, E, nu)
+    assert np.abs(top[1]).max() < 1e-3 * abs(P) / D and np.abs(top[2]).max() < 1e-3 * abs(P) / D
+
+    @LinearForm
+    def end_traction(v, w):
+        sxx, _, sxy = _stress_of(exact, w.x[0], w.x[1], E, nu)
+        v = np.asarray(v)
+        return sxx * v[0] + sxy * v[1]
+
+    errors, sizes = [], []
+    for n in (1, 2, 4):
+        model = StripModel.from_dimensions(L, D, nu=nu, density_kg_m3=1.0, material="svk",
+                                           formulation=formulation, nx=10 * n, ny=2 * n)
+        fb = FacetBasis(model.strip.mesh, model.ub.elem, facets="tip", intorder=6)
+        load = np.concatenate([asm(end_traction, fb), np.zeros(model.n_p)])
+        u0 = np.zeros(model.n_u)
+        cd = model.clamped_dofs
+        u0[cd] = exact(*model.ub.doflocs[:, cd])[model.dof_component[cd], np.arange(cd.size)]
+        out = newton(model, model.state_from_x(np.concatenate([u0, np.zeros(model.n_p)])),
+                     E, load, rtol=1e-12)
+        assert out is not None
+        tip = out[0].u[model.tip_dofs]
+        errors.append(np.linalg.norm(tip - exact(L, 0.0)) / np.linalg.norm(exact(L, 0.0)))
+        sizes.append(L / (10 * n))
+    rate = np.polyfit(np.log(sizes), np.log(errors), 1)[0]
+    print(f"{formulation}: tip errors {errors}, observed rate {rate:.2f}")
+    # Q2 displacement: O(h^3) in L2 (nodal values are at least as good)
+    assert rate > 3.0 - 0.3, (rate, errors)
+    assert errors[-1] < 1e-4

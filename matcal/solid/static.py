@@ -29,6 +29,7 @@ log = logging.getLogger(__name__)
 _RTOL = 1e-7        # residual tolerance relative to the load
 _MAX_IT = 20        # Newton iterations per load step
 _MIN_STEP = 1e-4    # smallest load-fraction increment before giving up
+_MAX_STEPS = 200    # load steps (accepted + rejected) before giving up
 
 
 @dataclass(frozen=True)
@@ -168,13 +169,15 @@ def solve_static(model: StripModel, E: float, gravity: float = 9.81,
 def _load_stepping(model, E, load):
     """Adaptive load stepping on the load fraction: cut on failure, grow when easy."""
     st, lf, step, n_it, n_steps, lu = model.zero_state(), 0.0, 1.0, 0, 0, None
-    while lf < 1.0:
+    for attempt in range(_MAX_STEPS + 1):
+        if lf >= 1.0:
+            break
         target = min(1.0, lf + step)
         out = newton(model, st, E, target * load)
         if out is None:
             step *= 0.5
             log.debug("load step to %.4f failed; step -> %.2e", target, step)
-            if step < _MIN_STEP:
+            if step < _MIN_STEP or attempt == _MAX_STEPS:
                 raise ConvergenceError(
                     f"static solve did not converge (E={E:.4g} Pa); last converged load "
                     f"fraction {lf:.4f}")
@@ -183,6 +186,10 @@ def _load_stepping(model, E, load):
         lf, n_it, n_steps = target, n_it + k, n_steps + 1
         if k <= 4:
             step *= 2.0
+    if lf < 1.0:
+        raise ConvergenceError(
+            f"static solve did not converge in {_MAX_STEPS} load steps (E={E:.4g} Pa); "
+            f"last converged load fraction {lf:.4f}")
     return st, lu, n_it, n_steps
 
 
