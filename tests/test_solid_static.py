@@ -193,7 +193,7 @@ def test_mesh_convergence_rate(formulation):
     from skfem import FacetBasis, LinearForm, asm
 
     L, D, E, nu = 1.0, 0.1, 1.0e6, 0.3
-    P = -1e-6 * E * D ** 3 / L ** 2          # tiny load: the large-strain model is linear here
+    P = -1e-9 * E * D ** 3 / L ** 2          # tiny load: the large-strain model is linear here
     exact = _timoshenko_cantilever(P, L, D, E, nu)
     # the field really is an elasticity solution: balance in the interior, free long edges
     xs, ys = np.meshgrid(np.linspace(0.2, 0.8, 4), np.linspace(-D / 3, D / 3, 3))
@@ -229,7 +229,6 @@ def test_mesh_convergence_rate(formulation):
         errors.append(np.linalg.norm(tip - exact(L, 0.0)) / np.linalg.norm(exact(L, 0.0)))
         sizes.append(L / (10 * n))
     rate = np.polyfit(np.log(sizes), np.log(errors), 1)[0]
-    print(f"{formulation}: tip errors {errors}, observed rate {rate:.2f}")
-    # Q2 displacement: O(h^3) in L2 (nodal values are at least as good)
+    # Q2 displacement: O(h^3) in L2 (nodal values are at least as good; measured 3.7)
     assert rate > 3.0 - 0.3, (rate, errors)
-    assert errors[-1] < 1e-4
+    assert errors[-1] < 3e-6
