@@ -55,14 +55,17 @@ def turek(args, case):
               f"A=({tip[0] * 1e3:+.5f}, {tip[1] * 1e3:+.5f}) mm  drag={f[0]:.4f} lift={f[1]:.4f}",
               file=sys.stderr, flush=True)
 
-    t0 = time.perf_counter()
+    import os
+
+    t0, c0 = time.perf_counter(), time.process_time()
     ts = run(case, t_end=args.t_end, progress=progress, h_solid=args.h, h_fluid=args.h_far,
              dt=args.dt, theta=args.theta)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     per_step = float(np.mean(ts.wall_s))
     print(f"Turek-Hron {case}: h_solid={args.h} h_fluid={args.h_far}: {ts.n_elements} triangles, "
           f"{ts.n_dofs} dofs, dt={args.dt} s, theta={args.theta}, {len(ts.t)} steps, {wall:.0f} s wall, "
-          f"{per_step:.2f} s/step, {np.mean(ts.iterations):.1f} iterations/step")
+          f"{per_step:.2f} s/step, {np.mean(ts.iterations):.1f} iterations/step; process CPU "
+          f"{cpu / len(ts.t):.2f} s/step; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     td, tt = TURTLE["FSI1" if case == "FSI1" else "FSI3"]
     print(f"  vs turtleFSI ({td} dofs, {tt} s/step): time per step x{per_step / tt:.2f}, "
           f"per step and dof x{per_step / ts.n_dofs / (tt / td):.2f}")
@@ -86,14 +89,22 @@ def turek(args, case):
 def fin(args):
     from matcal.fsi.cases.fin import run_case
 
+    import os
+
     out = args.out or "fin-benchmark"
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
+
+    def progress(info, tip):
+        print(f"  t={info.t:.4f} s it={info.iterations} lu={info.factorized} jmin={info.jmin:.3f} "
+              f"{info.wall_s:.1f} s tip=({tip[0]:.2f}, {tip[1]:.2f}) mm", file=sys.stderr, flush=True)
+
     res = run_case(args.calibration, cycles=args.cycles, resolution=args.resolution, out_dir=out,
-                   force=True)
-    wall = time.perf_counter() - t0
+                   force=True, progress=progress)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     print(f"fin {args.resolution}: {res.n_dofs} dofs, {res.n_steps} steps of {res.dt:.4g} s, "
           f"{wall:.0f} s wall = {wall / args.cycles / 60:.1f} min per cycle (target <= 10), "
-          f"{np.mean(res.wall_s):.2f} s/step")
+          f"{np.mean(res.wall_s):.2f} s/step; process CPU {cpu:.0f} s = {cpu / args.cycles / 60:.1f} min "
+          f"per cycle; load average during the run {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     td, tt = TURTLE["FSI1"]
     print(f"  vs turtleFSI FSI1 ({td} dofs, {tt} s/step): per step and dof "
           f"x{np.mean(res.wall_s) / res.n_dofs / (tt / td):.2f}")

@@ -44,7 +44,9 @@ def register(sub) -> None:
 
 
 def run_fin(args) -> int:
-    from ..fsi.cases.fin import run
+    from ..fsi.cases.fin import run, solid_from_record
+
+    solid_from_record(args.calibration)  # a bad record fails here, before any output
 
     def progress(info, tip):
         sys.stderr.write(f"matcal fsi fin: t = {info.t:.4f} s, {info.iterations} iterations, "

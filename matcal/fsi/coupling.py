@@ -286,9 +286,18 @@ class MonolithicFSI:
         nfact, dv, res = 0, np.inf, np.inf
         hist_x, hist_g = [], []
         fr = self.free
+        xf, step, cuts = None, None, 0
         for it in range(1, self.maxiter + 1):
             need = self._lu is None or self._stale
-            R, K, um, jmin = self.residual(x[: self.nv], x[self.nv:], t_new, jac=need)
+            try:
+                R, K, um, jmin = self.residual(x[: self.nv], x[self.nv:], t_new, jac=need)
+            except ConvergenceError:
+                if step is None or cuts >= 4:
+                    raise
+                step, cuts = 0.5 * step, cuts + 1  # the iterate would invert the mesh: back-track
+                x[fr] = xf + step
+                hist_x, hist_g = [], []
+                continue
             res = float(np.linalg.norm(R[fr]))
             if need:
                 self._lu = splu(K[fr][:, fr].tocsc())

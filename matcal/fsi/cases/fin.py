@@ -62,6 +62,7 @@ class FinSetup:
     theta : float           time-stepping parameter (slightly > 1/2 damps the
                             unresolved highest frequencies)
     frames_per_cycle : int  vorticity PNG / VTK output frequency
+    guard : float           smallest admissible mesh Jacobian (the run stops below it)
     """
 
     amplitude_deg: float = 10.0
@@ -71,6 +72,7 @@ class FinSetup:
     geometry: FinGeometry = FinGeometry()
     theta: float = 0.55
     frames_per_cycle: int = 25
+    guard: float = 0.05
 
     def angle(self, t: float) -> tuple[float, float]:
         """Servo angle (rad) and angular velocity (rad/s) at time t."""
@@ -147,9 +149,12 @@ def build(solid: SolidProperties, resolution: str = "coarse", setup: FinSetup = 
     fsi : MonolithicFSI
     tmesh : TaggedMesh
     """
-    if resolution not in RESOLUTIONS:
+    if isinstance(resolution, dict):
+        res = dict(resolution)
+    elif resolution in RESOLUTIONS:
+        res = RESOLUTIONS[resolution]
+    else:
         raise InputError(f"resolution must be one of {list(RESOLUTIONS)}, got {resolution!r}")
-    res = RESOLUTIONS[resolution]
     tm = fin_tank(setup.geometry, h_fin=res["h_fin"], h_far=res["h_far"])
     axis = setup.geometry.axis
 
@@ -162,7 +167,7 @@ def build(solid: SolidProperties, resolution: str = "coarse", setup: FinSetup = 
 
     dt = setup.period_s / res["steps_per_cycle"]
     fsi = MonolithicFSI(tm, setup.fluid, solid, {"connector": rotate, "clamp": rotate, "walls": still},
-                        dt=dt, theta=setup.theta, vscale=1e-4, guard=0.05)
+                        dt=dt, theta=setup.theta, vscale=1e-4, guard=setup.guard)
     return fsi, tm
 
 
@@ -228,9 +233,10 @@ def run(calibration, cycles: int = 1, resolution: str = "coarse", out_dir="fin-o
     ----------
     calibration : str, Path or dict
         Calibration record (Mold Star 30).
-    cycles : int
-        Number of servo periods.
-    resolution : {"coarse", "medium", "fine"}
+    cycles : float
+        Number of servo periods (> 0).
+    resolution : {"coarse", "medium", "fine"} or dict
+        A preset, or ``dict(h_fin=m, h_far=m, steps_per_cycle=n)``.
     out_dir : str or Path
     progress : callable, optional
         ``progress(step_info, tip_mm)`` after every step (the CLI prints it).
@@ -243,8 +249,8 @@ def run(calibration, cycles: int = 1, resolution: str = "coarse", out_dir="fin-o
         Non-convergence or mesh-quality stop; the message gives the time, and
         the files written up to then stay valid.
     """
-    if int(cycles) < 1:
-        raise InputError(f"cycles must be >= 1, got {cycles}")
+    if not float(cycles) > 0:
+        raise InputError(f"cycles must be > 0, got {cycles}")
     solid = solid_from_record(calibration)
     out = Path(out_dir)
     _claim(out, force)
