@@ -41,3 +41,4 @@ _LAZY.update({
     "modal_damping_ratio": "damping", "complex_modal_frequency": "damping",
     "complex_modulus_ratio": "damping", "parse_maxwell": "damping",
 })
+__all__ += [name for name in _LAZY if name not in __all__]
