@@ -1,0 +1,158 @@
+"""matcal.fit.damping: modal mapping to material damping, identifiability, FE check."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from matcal.errors import InputError
+from matcal.fit.damping import (damping_model, fit_material_damping, modal_points,
+                                predicted_zeta, verify_transient)
+from matcal.fit.trace import analyse_trace
+from matcal.solid import KelvinVoigt, Maxwell, Rayleigh, StripModel, modal_analysis
+from matcal.solid.damping import modal_damping_ratio
+from conftest import make_specimen
+
+E = 1.0e6
+
+
+def decay_spec(free_mm: float):
+    return make_specimen("decay", geometry={"clamp_mm": 105.0 - free_mm})
+
+
+@pytest.fixture(scope="module")
+def strips():
+    """Two free lengths of the thesis strip with their prestressed first modes."""
+    out = []
+    for free in (95.0, 75.0):
+        spec = decay_spec(free)
+        mr = modal_analysis(StripModel.from_specimen(spec), E, n_modes=1)
+        out.append((spec, float(mr.omega[0]), float(mr.material_share[0])))
+    return out
+
+
+def synthetic_decay(omega, zeta, seed, noise=0.05, dur=8.0, fps=60.0, x0=10.0):
+    rng = np.random.default_rng(seed)
+    t = np.arange(0.0, dur, 1 / fps)
+    wd = omega * math.sqrt(1 - zeta ** 2)
+    x = x0 * np.exp(-zeta * omega * t) * np.cos(wd * t) + noise * rng.standard_normal(t.size)
+    return analyse_trace(t, x, unit="mm")
+
+
+def test_material_share_is_a_fraction_and_prestress_matters(strips):
+    for spec, w, s in strips:
+        assert 0.05 < s < 0.95
+    # shorter strip: stiffer in bending relative to gravity -> larger material share
+    assert strips[1][2] > strips[0][2]
+
+
+@pytest.mark.parametrize("alpha,beta", [(0.2, 0.002), (0.5, 0.001), (0.05, 0.004)])
+def test_rayleigh_alpha_beta_from_two_lengths(strips, alpha, beta):
+    truth = Rayleigh(alpha, beta)
+    ans, specs = [], []
+    for i, (spec, w, s) in enumerate(strips):
+        z = float(modal_damping_ratio(truth, w, s))
+        ans.append(synthetic_decay(w, z, seed=i))
+        specs.append(spec)
+    res = fit_material_damping(ans, specs, E, "rayleigh")
+    assert res.value("alpha") == pytest.approx(alpha, rel=0.10)
+    assert res.value("beta") == pytest.approx(beta, rel=0.10)
+    assert res.names == ("alpha", "beta")
+    for name, val in (("alpha", alpha), ("beta", beta)):
+        lo, hi = res.params[name].ci95
+        assert lo < val < hi or abs(res.value(name) / val - 1) < 0.02
+    assert not any("one Rayleigh parameter" in w for w in res.warnings)
+
+
+def test_one_decay_fits_one_parameter_and_says_so(strips):
+    spec, w, s = strips[0]
+    z = float(modal_damping_ratio(Rayleigh(0.0, 0.003), w, s))
+    an = synthetic_decay(w, z, seed=3)
+    res = fit_material_damping([an], [spec], E, "rayleigh")
+    assert res.names == ("beta",)
+    assert not res.params["alpha"].vary and res.value("alpha") == 0.0
+    assert res.value("beta") == pytest.approx(0.003, rel=0.03)
+    assert any("one Rayleigh parameter" in w for w in res.warnings)
+    rec = res.to_record_parameters()
+    assert rec["alpha"]["fixed"] is True and rec["alpha"]["stderr"] is None
+    # the same strip filmed twice is still one frequency
+    an2 = synthetic_decay(w, z, seed=4)
+    res2 = fit_material_damping([an, an2], spec, E, "rayleigh", single="alpha")
+    assert res2.names == ("alpha",)
+    assert any("one Rayleigh parameter" in w for w in res2.warnings)
+
+
+def test_kelvin_voigt_tau(strips):
+    truth = KelvinVoigt(0.004)
+    ans = [synthetic_decay(w, float(modal_damping_ratio(truth, w, s)), seed=i)
+           for i, (_, w, s) in enumerate(strips)]
+    res = fit_material_damping(ans, [sp for sp, _, _ in strips], E, "kelvin-voigt")
+    assert res.value("tau") == pytest.approx(0.004, rel=0.03)
+    assert res.params["tau"].unit == "s"
+
+
+def test_maxwell_one_decay_reproduces_zeta(strips):
+    spec, w, s = strips[0]
+    z = float(modal_damping_ratio(Maxwell(((0.1, 0.05),)), w, s))
+    an = synthetic_decay(w, z, seed=5)
+    pts = modal_points([an], [spec], E)
+    res = fit_material_damping([an], [spec], E, "maxwell", points=pts)
+    assert res.names == ("G_1",)
+    assert any("tau_1 is not measured" in w for w in res.warnings)
+    zp = predicted_zeta(damping_model(res, "maxwell", E), pts)
+    assert zp[0] == pytest.approx(an.damping_ratio, rel=1e-3)
+
+
+def test_modal_point_uses_measured_frequency_and_flags_wrong_E(strips):
+    spec, w, s = strips[0]
+    an = synthetic_decay(1.3 * w, 0.01, seed=6)
+    pts = modal_points([an], [spec], E)
+    assert pts[0].omega_rad_s == pytest.approx(1.3 * w, rel=1e-3)
+    assert pts[0].model_omega_rad_s == pytest.approx(w, rel=1e-6)
+    res = fit_material_damping([an], [spec], E, "kelvin-voigt", points=pts)
+    assert any("model frequency differs" in w for w in res.warnings)
+
+
+def test_bad_inputs(strips):
+    spec, w, s = strips[0]
+    an = synthetic_decay(w, 0.01, seed=7)
+    with pytest.raises(InputError, match="unknown damping model"):
+        fit_material_damping([an], [spec], E, "coulomb")
+    with pytest.raises(InputError, match="one specimen"):
+        fit_material_damping([an, an, an], [spec, spec], E)
+    with pytest.raises(InputError, match="sag test"):
+        fit_material_damping([an], [make_specimen("sag")], E)
+    with pytest.raises(InputError, match="E must be"):
+        modal_points([an], [spec], -1.0)
+
+
+def test_transient_reproduces_fitted_decay(strips):
+    """FE decay with the damping fitted from a modal-truth trace matches it."""
+    spec, w, s = strips[0]
+    truth = Rayleigh(0.2, 0.002)
+    z = float(modal_damping_ratio(truth, w, s))
+    an = synthetic_decay(w, z, seed=8, noise=0.02, dur=4.0)
+    res = fit_material_damping([an], [spec], E, "rayleigh")
+    chk = verify_transient(damping_model(res, "rayleigh"), an, spec, E, cycles=3.5,
+                           steps_per_period=32)
+    assert abs(chk.zeta_error) < 0.05
+    assert abs(chk.period_error) < 0.01
+    assert chk.trace_rms_relative < 0.1
+
+
+@pytest.mark.slow
+def test_alpha_beta_from_transient_truth():
+    """Truth from the transient FE decay (independent of the modal formula)."""
+    truth = Rayleigh(0.3, 0.002)
+    from matcal.solid import simulate_decay
+    ans, specs = [], []
+    for free in (95.0, 75.0):
+        spec = decay_spec(free)
+        dec = simulate_decay(StripModel.from_specimen(spec), E, damping=truth, release_mm=8.0,
+                             duration_s=4.0, steps_per_period=60)
+        ans.append(analyse_trace(dec.t_s, dec.tip_mm[:, 0], unit="mm"))
+        specs.append(spec)
+    res = fit_material_damping(ans, specs, E, "rayleigh")
+    assert res.value("alpha") == pytest.approx(0.3, rel=0.10)
+    assert res.value("beta") == pytest.approx(0.002, rel=0.10)
