@@ -31,7 +31,7 @@ def test_dE_matches_central_difference(sag_model, sag_1mpa):
 
 def test_warm_start_is_a_few_newton_steps(sag_model, sag_1mpa):
     st = solve_static(sag_model, 1.05e6, warm=sag_1mpa)
-    assert st.n_newton <= 4
+    assert st.n_newton <= 3 and st.n_steps == 1
     cold = solve_static(sag_model, 1.05e6)
     np.testing.assert_allclose(st.tip_mm, cold.tip_mm, atol=1e-6)
 
@@ -60,6 +60,11 @@ def test_bad_inputs(sag_model):
         solve_static(sag_model, 1e6, tip_load_N=[1.0])
     with pytest.raises(InputError, match="effect 'creep'"):
         solve_static(sag_model, 1e6, effects={"creep": 1.0})
+    other = StripModel.from_dimensions(0.05, 0.002, nu=0.3, density_kg_m3=1000.0, nx=3)
+    with pytest.raises(InputError, match="different model"):
+        solve_static(sag_model, 1e6, warm=solve_static(other, 1e6))
+    with pytest.raises(InputError, match="warm must be"):
+        solve_static(sag_model, 1e6, warm=[0.0])
     with pytest.raises(InputError, match="material"):
         StripModel.from_specimen(make_specimen("sag"), material="mooney")
     with pytest.raises(InputError, match="formulation"):

@@ -56,6 +56,9 @@ class StaticResult:
         Young's modulus, Pa.
     state : State
         Converged unknowns (warm start for a nearby E, prestress for modal analysis).
+    dx_dE : (n_dofs,) ndarray
+        Sensitivity of the full unknown vector, m/Pa (pressure rows per unit E per Pa);
+        a warm start from this result extrapolates with it.
     """
 
     centerline_mm: np.ndarray
@@ -68,6 +71,7 @@ class StaticResult:
     n_steps: int
     E: float
     state: State
+    dx_dE: np.ndarray
 
 
 def newton(model: StripModel, state: State, E: float, load: np.ndarray,
@@ -154,7 +158,7 @@ def solve_static(model: StripModel, E: float, gravity: float = 9.81,
     if not np.any(load):
         st = model.zero_state()
         return _result(model, st, E, model.factor_free(model.tangent_total(st, E)), load, 0, 0)
-    start = warm.state if isinstance(warm, StaticResult) else warm
+    start = _warm_guess(model, warm, E)
     if start is None:
         start = _elastica_start(model, E, gravity, angle, tip_load_N)
     if start is not None:
@@ -193,6 +197,22 @@ def _load_stepping(model, E, load):
     return st, lu, n_it, n_steps
 
 
+def _warm_guess(model, warm, E):
+    """State to start from: a State as given, or a StaticResult extrapolated in E."""
+    if warm is None:
+        return None
+    if isinstance(warm, State):
+        return warm
+    if not isinstance(warm, StaticResult):
+        raise InputError(f"warm must be a StaticResult or State, got {type(warm).__name__}")
+    if warm.state.u.shape != (model.n_u,) or warm.state.p.shape != (model.n_p,):
+        raise InputError("warm start belongs to a different model (dof counts differ)")
+    dE = E - warm.E
+    if abs(dE) > 0.5 * warm.E:
+        return warm.state
+    return model.state_from_x(warm.state.x + dE * warm.dx_dE)
+
+
 def _elastica_start(model, E, gravity, angle, tip_load_N):
     """Predictor: the inextensible elastica mapped onto the mesh (planar models only)."""
     if model.axisymmetric:
@@ -220,7 +240,7 @@ def _result(model, st, E, lu, load, n_it, n_steps) -> StaticResult:
     cl = model.centerline_mm(st)
     dcl = model.midline_displacement_mm(dx)
     return StaticResult(cl, model.s_mm, cl[-1].copy(), dcl, dcl[-1].copy(), 1.0,
-                        int(n_it), int(n_steps), float(E), st)
+                        int(n_it), int(n_steps), float(E), st, dx)
 
 
 def _check_E(E) -> float:
