@@ -306,36 +306,37 @@ def _detect_look(E, p, t, w_exp) -> str:
     return "opaque" if inner - outer > 0.55 * (peak - outer) else "translucent"
 
 
-def _march(E, start, t0, w_exp, step_px, look, max_len_px):
+def _march(E, start, t0, w_exp, step_px, look, max_len_px, max_miss: int = 3):
     """Follow the strip from ``start`` along ``t0``; returns the list of stations."""
     st = _measure_at(E, start, t0, w_exp, look)
     if st is None or st.contrast <= 0 or not (0.5 < st.width / w_exp < 1.8):
         raise MeasurementError("strip not found at the clamp edge")
     out = [st]
-    con0, wid0 = st.contrast, st.width
     misses = 0
     h, w = E.shape
+    p = st.c
     while len(out) * step_px < max_len_px:
         last = out[-1]
         t = last.t
         if len(out) >= 3:
             d = out[-1].c - out[-3].c
             t = d / np.linalg.norm(d)
-        p = last.c + step_px * t
+        p = (last.c if misses == 0 else p) + step_px * t
         margin = 0.6 * w_exp
         if not (margin < p[0] < w - 1 - margin and margin < p[1] < h - 1 - margin):
             raise MeasurementError("strip leaves the frame before its tip")
         st = _measure_at(E, p, t, w_exp, look)
-        good = (st is not None and st.contrast > 0.45 * con0
-                and 0.6 < st.width / wid0 < 1.5)
+        con_ref = np.median([s.contrast for s in out[-10:]])
+        wid_ref = np.median([s.width for s in out[-10:]])
+        good = (st is not None and st.contrast > 0.4 * con_ref
+                and 0.7 < st.width / wid_ref < 1.35)
         if not good:
             misses += 1
-            if misses >= 2:
+            if misses >= max_miss:
                 break
             continue
         misses = 0
-        # tangent from the new centre
-        d = st.c - last.c
+        d = st.c - last.c                 # tangent from the new centre
         st.t = d / np.linalg.norm(d)
         out.append(st)
     return out
@@ -428,6 +429,8 @@ def measure_strip(image, camera, spec, step_mm: float = 0.5, look: str | None = 
     stations = _march(E, start, t0, w_exp, step_mm / mmpp,
                       lk, 1.3 * spec.geometry.free_length_mm / mmpp)
     tip_px = _tip(E, stations[-1], w_exp, lk)
+    while len(stations) > 2 and (stations[-1].c - tip_px) @ stations[-1].t > -0.25 * w_exp:
+        stations.pop()                    # stations on the end face itself or beyond the tip
     origin = _origin(clamp, stations)
     c_px = np.vstack([origin, _smooth([s.c for s in stations]), tip_px])
     edges = np.array([[s.left, s.right] for s in stations])
