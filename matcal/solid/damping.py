@@ -74,6 +74,10 @@ class KelvinVoigt:
         """E*(omega)/E = 1 + i omega tau (omega may be complex)."""
         return 1.0 + 1j * omega * self.tau
 
+    def modulus_ratio_derivative(self, omega):
+        """d(E*/E)/d omega."""
+        return 1j * self.tau + 0 * omega
+
 
 @dataclass(frozen=True)
 class Maxwell:
@@ -104,6 +108,13 @@ class Maxwell:
             out = out + g * iwt / (1.0 + iwt)
         return out
 
+    def modulus_ratio_derivative(self, omega):
+        """d(E*/E)/d omega = sum g i tau / (1 + i omega tau)^2."""
+        out = 0j * np.asarray(omega)
+        for g, t in self.branches:
+            out = out + g * 1j * t / (1.0 + 1j * np.asarray(omega) * t) ** 2
+        return out
+
 
 DampingModel = Union[Rayleigh, KelvinVoigt, Maxwell, None]
 
@@ -129,7 +140,7 @@ def complex_modulus_ratio(damping: DampingModel, omega) -> np.ndarray:
     return damping.modulus_ratio(omega)
 
 
-def complex_modal_frequency(damping, omega, material_share, tol=1e-13, maxit=50):
+def complex_modal_frequency(damping, omega, material_share, tol=1e-12, maxit=50):
     """Complex frequency ``lam`` (rad/s) of a viscoelastic mode.
 
     Solves ``lam^2 = omega^2 [(1 - s) + s E*(lam)/E]`` by Newton, starting
@@ -151,12 +162,9 @@ def complex_modal_frequency(damping, omega, material_share, tol=1e-13, maxit=50)
     w2 = np.asarray(omega, dtype=float) ** 2
     s = np.asarray(material_share, dtype=float)
     lam = np.sqrt(w2).astype(complex)
-    h = 1e-7
     for _ in range(maxit):
         F = lam ** 2 - w2 * ((1 - s) + s * damping.modulus_ratio(lam))
-        dE = (damping.modulus_ratio(lam * (1 + h)) - damping.modulus_ratio(lam * (1 - h))) / (
-            2 * h * lam)
-        dF = 2 * lam - w2 * s * dE
+        dF = 2 * lam - w2 * s * damping.modulus_ratio_derivative(lam)
         step = F / dF
         lam = lam - step
         if np.all(np.abs(step) <= tol * np.abs(lam)):
