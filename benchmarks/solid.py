@@ -129,8 +129,21 @@ def verification_section(spec):
         u = solve_static(m, 2 * mu * (1 + nu), gravity=2.0).tip_mm * 1e-3 - [0.35, 0.0]
         print(f"  Turek-Hron CSM1 {nx}x{ny}: ux = {u[0] * 1e3:.4f} mm ({100 * (u[0] / -7.187e-3 - 1):+.2f} %),"
               f" uy = {u[1] * 1e3:.3f} mm ({100 * (u[1] / -66.10e-3 - 1):+.2f} %)")
+    m = StripModel.from_dimensions(0.35, 0.02, nu=nu, density_kg_m3=1000.0, material="svk",
+                                   nx=140, ny=4)
+    u = solve_static(m, 2 * mu * (1 + nu), gravity=2.0).tip_mm * 1e-3 - [0.35, 0.0]
+    print(f"  Turek-Hron CSM1 140x4, straight clamp face: ux {100 * (u[0] / -7.187e-3 - 1):+.2f} %,"
+          f" uy {100 * (u[1] / -66.10e-3 - 1):+.2f} %")
     L, h = 0.1, 0.002
     E = rho * g * h * L ** 3 / 0.1 * 12 / h ** 3
+    nus = np.array([0.49, 0.495, 0.499])
+    mixed = [-solve_static(StripModel.from_dimensions(L, h, nu=nu, density_kg_m3=rho, nx=10, ny=2),
+                           E).tip_mm[1] for nu in nus]
+    trend = np.polyval(np.polyfit(nus, mixed, 2), 0.4999)
+    got = -solve_static(StripModel.from_dimensions(L, h, nu=0.4999, density_kg_m3=rho, nx=10, ny=2),
+                        E).tip_mm[1]
+    print(f"  locking, 10x2 mesh: mixed tip at nu=0.4999 vs its nu=0.49-0.499 trend: "
+          f"{100 * (got / trend - 1):+.2e} %")
     for nu in (0.49, 0.4999):
         tips = {f: -solve_static(StripModel.from_dimensions(L, h, nu=nu, density_kg_m3=rho,
                                                             formulation=f, nx=10, ny=2), E).tip_mm[1]
@@ -141,6 +154,9 @@ def verification_section(spec):
         st = solve_static(StripModel.from_specimen(spec, plane=plane), E_THESIS)
         print(f"  Mold Star sag, plane {plane}, neo-Hookean: tip = "
               f"({st.tip_mm[0]:.2f}, {st.tip_mm[1]:.2f}) mm")
+    st = solve_static(StripModel.from_specimen(spec, nx=22), E_THESIS)
+    print(f"  Mold Star sag, uniform 22x2 mesh (no root grading): tip = "
+          f"({st.tip_mm[0]:.2f}, {st.tip_mm[1]:.2f}) mm")
     st = solve_static(StripModel.from_specimen(spec, material="svk"), E_THESIS)
     print(f"  Mold Star sag, plane strain, SVK: tip = ({st.tip_mm[0]:.2f}, {st.tip_mm[1]:.2f}) mm")
 

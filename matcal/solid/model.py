@@ -160,11 +160,13 @@ class StripModel:
     @classmethod
     def from_specimen(cls, spec, material: str = "neo-hookean", formulation: str = "mixed",
                       element_size_mm: float | None = None, plane: str | None = None,
-                      ny: int = 2, kappa0_per_m: float = 0.0) -> "StripModel":
+                      ny: int = 2, kappa0_per_m: float = 0.0, nx=None) -> "StripModel":
         """Model of a specimen's free length (``spec.geometry.free_length_mm``).
 
         ``plane`` defaults to ``spec.plane`` (plane strain when width/thickness >= 5);
-        the orientation follows ``spec.setup.test``.
+        the orientation follows ``spec.setup.test``. ``element_size_mm`` sets the
+        default graded mesh; ``nx`` (int: uniform, or vertex positions in m)
+        overrides it.
         """
         g = spec.geometry
         size_m = None if element_size_mm is None else element_size_mm * 1e-3
@@ -172,7 +174,7 @@ class StripModel:
             g.free_length_m, g.thickness_m, nu=spec.material.poisson,
             density_kg_m3=spec.material.density_kg_m3, material=material,
             formulation=formulation, plane=plane or spec.plane,
-            orientation=spec.setup.test, ny=ny, element_size_m=size_m,
+            orientation=spec.setup.test, nx=nx, ny=ny, element_size_m=size_m,
             width_m=g.width_m, kappa0=kappa0_per_m)
 
     @classmethod
