@@ -133,3 +133,14 @@ def test_free_oscillation_energy_balance():
     e1 = sum(_energies(fsi, solid))
     assert e0 - e1 > 0.2 * e0  # a strongly damped oscillation: the check is not vacuous
     assert e0 - e1 == pytest.approx(lost, rel=0.01)  # measured: 0.1 %
+
+
+@pytest.mark.slow
+def test_fsi1_within_two_percent():
+    """Turek-Hron FSI1 to steady state on the benchmark mesh (h_solid = 5 mm): 2 % on all four."""
+    ts = th.run("FSI1", t_end=20.0, h_solid=0.005, h_fluid=0.04, dt=1.0, theta=1.0)
+    ref = th.REFERENCE["FSI1"]
+    assert ts.tip[-1, 0] == pytest.approx(ref["ux"], rel=0.02)
+    assert ts.tip[-1, 1] == pytest.approx(ref["uy"], rel=0.02)
+    assert ts.force[-1, 0] == pytest.approx(ref["drag"], rel=0.02)
+    assert ts.force[-1, 1] == pytest.approx(ref["lift"], rel=0.02)

@@ -141,8 +141,8 @@ class MonolithicFSI:
     rtol: float = 1e-7
     maxiter: int = 25
     vscale: float = 1e-4
-    anderson: int = 5
-    refactor_after: int = 8
+    anderson: int = 8
+    refactor_after: int = 10
     t: float = 0.0
     _lu: object = field(default=None, repr=False)
 
@@ -276,8 +276,8 @@ class MonolithicFSI:
         once and reused across iterations and steps; the missing mesh-geometry
         derivative makes the plain iteration converge linearly, and Anderson
         mixing of the last ``anderson`` increments restores fast convergence.
-        It is refactorised when an iteration barely contracts (> 0.9) or after
-        ``refactor_after`` iterations in one step.
+        It is refactorised after ``refactor_after`` iterations in one step or
+        when an increment grows by more than 2x.
         """
         t0 = time.perf_counter()
         t_new = self.t + self.dt
@@ -320,8 +320,8 @@ class MonolithicFSI:
             x[fr] = xf + step
             vfree = fr < self.nv
             dv_new = float(np.abs(step[vfree]).max())
-            if (np.isfinite(dv) and dv_new > 0.9 * dv and it > 3) or it == self.refactor_after:
-                self._stale = True  # slow contraction: the reused matrix is too far off
+            if it == self.refactor_after or (it > 4 and dv_new > 2.0 * dv):
+                self._stale = True  # slow or diverging: the reused matrix is too far off
             dv = dv_new
             vref = max(np.abs(x[: self.nv]).max(), self.vscale)
             log.debug("t=%.5f it=%d |R|=%.3e |dv|=%.3e", t_new, it, res, dv)
