@@ -150,6 +150,33 @@ def verification_section(spec):
                 for f in ("mixed", "displacement")}
         print(f"  locking, 10x2 mesh, nu={nu}: displacement-only / mixed tip = "
               f"{tips['displacement'] / tips['mixed']:.3f}")
+    L, h, nu, E = 0.1, 0.001, 0.3, 1.0e6
+    EI = E * h ** 3 / (12 * (1 - nu ** 2))
+    for load, w_ref, u_ref in ((1.0, 0.30172, 0.05643), (2.0, 0.49346, 0.16064)):
+        st = solve_static(StripModel.from_dimensions(L, h, nu=nu, density_kg_m3=rho), E,
+                          gravity=0.0, tip_load_N=[0.0, -load * EI / L ** 2])
+        print(f"  tip load PL^2/EI={load}: w/L error {-st.tip_mm[1] * 1e-3 / L - w_ref:+.2e}, "
+              f"u/L error {1 - st.tip_mm[0] * 1e-3 / L - u_ref:+.2e}")
+    E = rho * g * L / 1e-4 / (1 - nu ** 2)
+    st = solve_static(StripModel.from_dimensions(L, h, nu=nu, density_kg_m3=rho,
+                                                 orientation="decay"), E)
+    delta = rho * g * L ** 2 * (1 - nu ** 2) / (2 * E)
+    print(f"  hanging bar stretch / linear bar theory - 1 = "
+          f"{100 * ((-st.tip_mm[1] * 1e-3 - L) / delta - 1):+.3f} %")
+    L, h = 0.1, 0.002
+    for kappa, curl, tilt in ((5.0, 0.5, 0.0), (5.0, 0.0, 0.3), (10.0, -0.3, -0.2)):
+        s = np.linspace(0.0, 1.0, 201)
+        y = np.vstack([np.zeros_like(s), np.zeros_like(s), s, np.zeros_like(s)])
+        sol = solve_bvp(lambda s, y: np.vstack([y[1], -kappa * (1 - s) * np.cos(y[0] + tilt),
+                                                np.cos(y[0]), -np.sin(y[0])]),
+                        lambda a, b: np.array([a[0], b[1] + curl, a[2], a[3]]), s, y,
+                        tol=1e-8, max_nodes=100000)
+        E = rho * g * h * L ** 3 / kappa * 12 * (1 - nu ** 2) / h ** 3
+        st = solve_static(StripModel.from_dimensions(L, h, nu=nu, density_kg_m3=rho,
+                                                     kappa0=curl / L), E, gravity_angle_rad=tilt)
+        err = st.tip_mm * 1e-3 / L - sol.sol(1.0)[2:]
+        print(f"  elastica kappa={kappa}, kappa0 L={curl}, tilt={tilt} rad: tip error "
+              f"({100 * err[0]:+.3f}, {100 * err[1]:+.3f}) % of L")
     for plane in ("strain", "stress"):
         st = solve_static(StripModel.from_specimen(spec, plane=plane), E_THESIS)
         print(f"  Mold Star sag, plane {plane}, neo-Hookean: tip = "

@@ -237,3 +237,46 @@ def test_mesh_convergence_rate(formulation):
     # Q2 displacement: O(h^3) in L2 (nodal values are at least as good; measured 3.7)
     assert rate > 3.0 - 0.3, (rate, errors)
     assert errors[-1] < 3e-6
+
+
+@pytest.mark.parametrize("load, w_ref, u_ref", [(1.0, 0.30172, 0.05643), (2.0, 0.49346, 0.16064)])
+def test_tip_load_matches_bisshopp_drucker(load, w_ref, u_ref):
+    # published inextensible elastica of a cantilever with a dead tip load P L^2 / EI
+    L, h, nu, E = 0.1, 0.001, 0.3, 1.0e6
+    EI = E * h ** 3 / (12 * (1 - nu ** 2))
+    model = StripModel.from_dimensions(L, h, nu=nu, density_kg_m3=RHO)
+    st = solve_static(model, E, gravity=0.0, tip_load_N=[0.0, -load * EI / L ** 2])
+    assert abs(-st.tip_mm[1] * 1e-3 / L - w_ref) < 1e-3
+    assert abs(1 - st.tip_mm[0] * 1e-3 / L - u_ref) < 1e-3
+
+
+def test_hanging_strip_stretches_like_a_bar():
+    # decay orientation: gravity along the strip; linear bar under self-weight,
+    # uniaxial plane-strain stress: delta = rho g L^2 / (2 E / (1 - nu^2))
+    L, h, nu = 0.1, 0.001, 0.3
+    E = RHO * G * L / 1e-4 / (1 - nu ** 2)          # root strain 1e-4
+    model = StripModel.from_dimensions(L, h, nu=nu, density_kg_m3=RHO, orientation="decay")
+    st = solve_static(model, E)
+    delta = RHO * G * L ** 2 * (1 - nu ** 2) / (2 * E)
+    assert abs(st.tip_mm[0]) < 1e-9 * L * 1e3
+    assert abs((-st.tip_mm[1] * 1e-3 - L) / delta - 1) < 1e-2
+    assert st.dtip_dE[1] > 0                          # stiffer -> shorter
+
+
+@pytest.mark.parametrize("kappa, curl, tilt", [(5.0, 0.5, 0.0), (5.0, 0.0, 0.3), (10.0, -0.3, -0.2)])
+def test_initial_curvature_and_gravity_tilt_match_elastica(kappa, curl, tilt):
+    # psi = droop angle; gravity g (sin a, -cos a); stress-free curvature kappa0 (curl = kappa0 L):
+    # psi'' = -kappa (1 - s) cos(psi + a), psi(0) = 0, psi'(1) = -curl
+    L, h, nu = 0.1, 0.002, 0.3
+    s = np.linspace(0.0, 1.0, 201)
+    y = np.vstack([np.zeros_like(s), np.zeros_like(s), s, np.zeros_like(s)])
+    sol = solve_bvp(lambda s, y: np.vstack([y[1], -kappa * (1 - s) * np.cos(y[0] + tilt),
+                                            np.cos(y[0]), -np.sin(y[0])]),
+                    lambda a, b: np.array([a[0], b[1] + curl, a[2], a[3]]), s, y, tol=1e-8,
+                    max_nodes=100000)
+    assert sol.success
+    model = StripModel.from_dimensions(L, h, nu=nu, density_kg_m3=RHO, kappa0=curl / L)
+    st = solve_static(model, _modulus_for(kappa, L, h, nu), gravity_angle_rad=tilt)
+    assert np.abs(st.tip_mm * 1e-3 / L - sol.sol(1.0)[2:]).max() < 3e-3
+    tilted = solve_static(model, _modulus_for(kappa, L, h, nu), effects={"gravity_tilt": tilt})
+    np.testing.assert_allclose(tilted.tip_mm, st.tip_mm, atol=1e-9)
