@@ -128,7 +128,7 @@ def test_kelvin_voigt_with_modulus_record(two_lengths, tmp_path, capsys):
 
 
 @pytest.mark.parametrize("case", ["flat", "band", "band_order", "nspec", "sag_spec", "no_E",
-                                  "missing", "exists"])
+                                  "missing", "exists", "sag_photo"])
 def test_bad_input_one_line_no_record(two_lengths, tmp_path, capsys, case):
     d, files = two_lengths
     out = tmp_path / "out"
@@ -155,6 +155,9 @@ def test_bad_input_one_line_no_record(two_lengths, tmp_path, capsys, case):
         argv += ["--specimen", spec]
     elif case == "missing":
         argv = [tmp_path / "nope.csv", "--out", out]
+    elif case == "sag_photo":   # a sag image passed to fit-damping
+        argv = [REPO / "data" / "moldstar30_sag.jpg", "--specimen", spec, "--E", E,
+                "--out", out]
     elif case == "exists":
         out.mkdir()
         (out / "calibration.json").write_text("{}")
@@ -190,3 +193,20 @@ def test_real_lms_decay(tmp_path, capsys):
         z = np.interp(amp, bb["amplitude"][ob], bb["damping_ratio"][ob])
         assert f == pytest.approx(np.interp(amp, A[o], F[o]), rel=1e-3)
         assert z == pytest.approx(np.interp(amp, A[o], Z[o]), rel=0.15)
+
+
+@pytest.mark.slow
+def test_bundled_videos_two_lengths(tmp_path, capsys):
+    """The bundled decay videos (rendered with alpha = 0.2 1/s, beta = 1e-3 s)."""
+    data = REPO / "data"
+    argv = [data / "moldstar30_decay95.mp4", data / "moldstar30_decay85.mp4",
+            "--specimen", data / "specimens" / "moldstar30_decay95.toml",
+            "--specimen", data / "specimens" / "moldstar30_decay85.toml",
+            "--E", E, "--out", tmp_path]
+    rc, cap = run_cli(argv, capsys)
+    assert rc == 0, cap.err
+    rec = json.loads((tmp_path / "calibration.json").read_text())
+    assert rec["parameters"]["alpha"]["value"] == pytest.approx(0.2, rel=0.1)
+    assert rec["parameters"]["beta"]["value"] == pytest.approx(0.001, rel=0.1)
+    chk = rec["fit"]["transient_check"]
+    assert abs(chk["zeta_error"]) < 0.05 and abs(chk["period_error"]) < 0.01

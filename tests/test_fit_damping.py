@@ -127,6 +127,7 @@ def test_bad_inputs(strips):
         modal_points([an], [spec], -1.0)
 
 
+@pytest.mark.slow   # the same check runs by default through the CLI (test_cli_fit_damping)
 def test_transient_reproduces_fitted_decay(strips):
     """FE decay with the damping fitted from a modal-truth trace matches it."""
     spec, w, s = strips[0]
@@ -134,7 +135,7 @@ def test_transient_reproduces_fitted_decay(strips):
     z = float(modal_damping_ratio(truth, w, s))
     an = synthetic_decay(w, z, seed=8, noise=0.02, dur=4.0)
     res = fit_material_damping([an], [spec], E, "rayleigh")
-    chk = verify_transient(damping_model(res, "rayleigh"), an, spec, E, cycles=3.5,
+    chk = verify_transient(damping_model(res, "rayleigh"), an, spec, E, cycles=4.5,
                            steps_per_period=32)
     assert abs(chk.zeta_error) < 0.05
     assert abs(chk.period_error) < 0.01

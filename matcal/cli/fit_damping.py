@@ -50,8 +50,8 @@ def register(sub) -> None:
     p.add_argument("--force", action="store_true", help="overwrite existing outputs")
     p.add_argument("--column", default=None, metavar="NAME", help="trace: signal column")
     p.add_argument("--time-column", default=None, metavar="NAME", help="trace: time column")
-    p.add_argument("--verify-cycles", type=float, default=4.0, metavar="N",
-                   help="periods of the transient FE check (default 4, at least 3.5; 0 skips it)")
+    p.add_argument("--verify-cycles", type=float, default=5.0, metavar="N",
+                   help="periods of the transient FE check (default 5, at least 4.5; 0 skips it)")
     p.set_defaults(func=run)
 
 
@@ -67,7 +67,7 @@ class _Bar:
         self.label, self.last = label, -1
 
     def __call__(self, done: int, total: int) -> None:
-        pct = int(100 * done / max(total, 1))
+        pct = 5 * int(20 * done / max(total, 1))
         if pct != self.last:
             self.last = pct
             n = pct // 5
@@ -148,6 +148,7 @@ def run(args) -> int:
     from ..fit.trace import analyse_trace
 
     times: dict = {}
+    args.times = times                      # step durations, s (benchmarks read them)
     band = parse_band(args.band)
     specs = _specimens(args)
     E = _modulus(args)

@@ -312,7 +312,8 @@ def verify_transient(damping, analysis: DecayAnalysis, specimen, E: float, *,
 
     The simulation releases the tip from rest at the measured ``x0`` (mm;
     taken as 10 mm when the trace is not a displacement in mm) and runs
-    ``cycles`` periods (at least 3.5); its trace is analysed like the measurement. The
+    ``cycles`` periods (at least 4.5); its trace after the first period (higher
+    modes excited by the release die out) is analysed like the measurement. The
     measured trace over the same number of cycles is compared after aligning
     the simulated one by a time shift (least squares over one period) and
     scaling it to the measured amplitude.
@@ -321,13 +322,14 @@ def verify_transient(damping, analysis: DecayAnalysis, specimen, E: float, *,
 
     release = abs(analysis.x0) if (analysis.unit == "mm" and analysis.kind == "displacement") \
         else 10.0
-    cycles = max(float(cycles), 3.5)          # the analysis needs three cycles or more
+    cycles = max(float(cycles), 4.5)          # analysed from the 2nd period: >= 3.5 cycles
     duration = cycles * analysis.period_s
     model = StripModel.from_specimen(specimen, material=material)
     sim = simulate_decay(model, E, damping=damping, release_mm=release, duration_s=duration,
                          steps_per_period=steps_per_period)
     xs = sim.tip_mm[:, 0]
-    an_sim = analyse_trace(sim.t_s, xs, unit="mm")
+    late = sim.t_s >= analysis.period_s          # skip the release: higher modes die out
+    an_sim = analyse_trace(sim.t_s[late], xs[late], unit="mm")
     t = analysis.t_s
     sel = t <= t[0] + duration - an_sim.period_s
     tm, xm = t[sel], (analysis.signal - analysis.offset)[sel]
