@@ -108,3 +108,16 @@ def test_bad_input(decay_specimen):
         modal_analysis(model, -1.0)
     with pytest.raises(InputError):
         modal_analysis(model, 1e6, n_modes=0)
+
+
+def test_bending_mode_shape_is_euler_bernoulli():
+    """g = 0 first mode shape vs cosh - cos - sigma (sinh - sin), beta L = 1.8751."""
+    model = hanging(2.1e-3)
+    mo = modal_analysis(model, 1.0e6, 1, prestress=False)
+    x = model.s_mm / model.s_mm[-1]
+    bl, sig = 1.87510407, 0.734095514
+    phi = (np.cosh(bl * x) - np.cos(bl * x) - sig * (np.sinh(bl * x) - np.sin(bl * x)))
+    phi /= phi[-1]
+    lateral = mo.shapes_mm[0, :, 0]                 # decay frame: x is lateral
+    assert np.max(np.abs(lateral / lateral[-1] - phi)) < 0.01
+    assert np.max(np.abs(mo.shapes_mm[0, :, 1])) < 0.05   # axial part small

@@ -310,3 +310,16 @@ def test_turek_hron_csm3():
     up = np.flatnonzero((z[:-1] < 0) & (z[1:] >= 0))
     tc = tl[up] - z[up] * (tl[up + 1] - tl[up]) / (z[up + 1] - z[up])
     assert 1 / np.mean(np.diff(tc)) == pytest.approx(1.0995, rel=0.02)
+
+
+def test_decay_records_centerlines(strip95):
+    from matcal.solid.transient import simulate_decay
+    model, modes = strip95
+    dec = simulate_decay(model, 1.0e6, Rayleigh(0.2, 0.001), release_mm=-4.0,
+                         duration_s=0.02, dt_s=0.005, centerline_every=2)
+    assert dec.t_s.shape == (5,) and dec.tip_mm.shape == (5, 2)
+    assert dec.centerlines_mm.shape == (3, len(model.s_mm), 2)
+    np.testing.assert_allclose(dec.centerline_t_s, [0.0, 0.01, 0.02])
+    np.testing.assert_allclose(dec.centerlines_mm[:, -1], dec.tip_mm[::2], atol=1e-9)
+    assert dec.tip_mm[0, 0] == pytest.approx(dec.static.tip_mm[0] - 4.0, abs=1e-3)
+    assert dec.pull_N < 0
