@@ -252,6 +252,27 @@ class SagProblem:
             self.nsolve += 1
         return self._cache[key]
 
+    def _solve_hermite(self, E, ga, k0, step=0.01):
+        """Shape at ``E`` by cubic Hermite interpolation in ln E between cached solves.
+
+        Nodes every ``step`` in ln E carry the curve and ``E dc/dE``; the
+        interpolation error is O(step^4) (~1e-9 mm at 1 %). Used when each
+        frame has its own E (creep), so that the solves are shared across
+        frames and iterations.
+        """
+        x = math.log(E)
+        k = math.floor(x / step)
+        tt = x / step - k
+        a, b = self._solve(math.exp(k * step), ga, k0), self._solve(math.exp((k + 1) * step), ga, k0)
+        ma, mb = a.dcenterline_dE * math.exp(k * step), b.dcenterline_dE * math.exp((k + 1) * step)
+        h = (2 * tt ** 3 - 3 * tt ** 2 + 1, tt ** 3 - 2 * tt ** 2 + tt, -2 * tt ** 3 + 3 * tt ** 2,
+             tt ** 3 - tt ** 2)
+        dh = (6 * tt ** 2 - 6 * tt, 3 * tt ** 2 - 4 * tt + 1, -6 * tt ** 2 + 6 * tt, 3 * tt ** 2 - 2 * tt)
+        c = h[0] * a.centerline_mm + h[1] * step * ma + h[2] * b.centerline_mm + h[3] * step * mb
+        dcdx = (dh[0] * a.centerline_mm + dh[1] * step * ma + dh[2] * b.centerline_mm
+                + dh[3] * step * mb) / step
+        return SagCurve(a.s_mm, c, dcdx / E, None)
+
     # -------------------------------------------------------- model + jacobian
     def model_curves(self, x, names, with_jac=True):
         """Per measurement: curve (n, 2) and {param: dcurve (n, 2)}."""
@@ -262,10 +283,11 @@ class SagProblem:
         k0, r = p.get("initial_curvature_per_mm", 0.0), p.get("creep_rate_per_s", 0.0)
         off = np.array([p.get("offset_x_mm", 0.0), p.get("offset_y_mm", 0.0)])
         ga = -phi                                   # gravity seen from the turned clamp
+        solve = self._solve_hermite if "creep_rate_per_s" in p else self._solve
         out = []
         for t in self.times:
             Ej = E0 / (1.0 + r * t)
-            base = self._solve(Ej, ga, k0)
+            base = solve(Ej, ga, k0)
             R = lambda v, a=psi + phi: rotate(v, a)  # noqa: E731
             core = R(base.centerline_mm)
             curve = off + k * core
@@ -285,11 +307,11 @@ class SagProblem:
                     d["gravity_tilt_rad"] = perp
                 if "clamp_rotation_rad" in p:
                     h = 1e-4
-                    dga = (self._solve(Ej, ga + h, k0).centerline_mm - base.centerline_mm) / h
+                    dga = (solve(Ej, ga + h, k0).centerline_mm - base.centerline_mm) / h
                     d["clamp_rotation_rad"] = perp - k * R(dga)
                 if "initial_curvature_per_mm" in p:
                     h = 1e-5
-                    dk = (self._solve(Ej, ga, k0 + h).centerline_mm - base.centerline_mm) / h
+                    dk = (solve(Ej, ga, k0 + h).centerline_mm - base.centerline_mm) / h
                     d["initial_curvature_per_mm"] = k * R(dk)
             out.append((curve, d))
         return out
