@@ -18,7 +18,7 @@ from scipy.integrate import solve_bvp
 
 __all__ = ["solve_elastica", "elastica_guess", "straight_coordinates"]
 
-_MAX_KAPPA = 400.0  # beyond this load number no predictor is attempted
+_MAX_KAPPA = 1.0e5  # beyond this load number no predictor is attempted
 
 
 def solve_elastica(L: float, EI: float, q, P=(0.0, 0.0), kappa0: float = 0.0,
@@ -40,21 +40,23 @@ def solve_elastica(L: float, EI: float, q, P=(0.0, 0.0), kappa0: float = 0.0,
     -------
     scipy ``OdeSolution``-like callable ``sol(s) -> (4, m)`` rows
     ``theta, theta', x, y`` (m), or None if the BVP solver failed or the
-    load number ``(|q| L + |P|) L^2 / EI`` exceeds 400.
+    load number ``(|q| L + |P|) L^2 / EI`` exceeds 1e5.
     """
     q, P = np.asarray(q, float), np.asarray(P, float)
     s = np.linspace(0.0, L, n)
     y = np.zeros((4, n))
     y[0], y[1] = kappa0 * s, kappa0
     y[2], y[3] = _arc(s, kappa0)
-    # continuation in the load: steps of at most ~8 in (|q| L + |P|) L^2 / EI
+    # continuation in the load number (|q| L + |P|) L^2 / EI: up to 8, then doubling
     kappa_eff = (np.linalg.norm(q) * L + np.linalg.norm(P)) * L ** 2 / EI
     if not np.isfinite(kappa_eff) or kappa_eff > _MAX_KAPPA:
         return None
-    steps = max(1, int(np.ceil(kappa_eff / 8.0)))
+    levels = [kappa_eff]
+    while levels[-1] > 8.0:
+        levels.append(levels[-1] / 2.0)
     sol = None
-    for k in range(1, steps + 1):
-        f = k / steps
+    for level in reversed(levels):
+        f = level / kappa_eff
         sol = _solve(L, EI, f * q, f * P, kappa0, s, y, tol)
         if sol is None:
             return None
