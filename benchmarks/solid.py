@@ -192,3 +192,193 @@ if __name__ == "__main__":
     spec = static_section()
     if "--quick" not in sys.argv:
         verification_section(spec)
+
+
+# ============================================================ modal and transient
+# (section of matcal.solid.modal / transient; run: python benchmarks/solid.py)
+import sys  # noqa: E402  (re-imports are harmless: this section is self-contained)
+
+import numpy as np  # noqa: E402
+
+def _timed(fn, *args, **kw):
+    """(result, wall s, CPU s) of one call."""
+    import time
+
+    t0, c0 = time.perf_counter(), time.process_time()
+    out = fn(*args, **kw)
+    return out, time.perf_counter() - t0, time.process_time() - c0
+
+
+def _peak_rss_mb() -> float:
+    """High-water resident memory of this process so far, MB (Linux ru_maxrss is kB)."""
+    import resource
+
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def bench_modal_transient():
+    """3 modes and 1 s of decay of the Mold Star 30 95 mm hanging strip (E = 1 MPa)."""
+    from matcal.solid import KelvinVoigt, StripModel, modal_analysis, simulate_decay
+
+    model = StripModel.from_specimen(_decay95())
+    modal_analysis(model, 1.0e6, 1)                     # warm-up (imports, caches)
+    rss0 = _peak_rss_mb()
+    mo, wall, cpu = _timed(modal_analysis, model, 1.0e6, 3)
+    print(f"modal, 3 modes ({model.n_dofs} dofs, static solve included): wall {wall:.3f} s, "
+          f"CPU {cpu:.3f} s, process peak RSS {_peak_rss_mb():.0f} MB (+{_peak_rss_mb() - rss0:.1f});"
+          f" target 1 s -> wall/target {wall / 1.0:.2f}")
+    print(f"  periods {', '.join(f'{T:.4f}' for T in mo.periods_s)} s, material share "
+          f"{', '.join(f'{s:.3f}' for s in mo.material_share)}")
+    rss0 = _peak_rss_mb()
+    dec, wall, cpu = _timed(simulate_decay, model, 1.0e6, KelvinVoigt(0.0064),
+                            release_mm=10.0, duration_s=1.0)
+    n = len(dec.t_s) - 1
+    print(f"decay, 1 s (Kelvin-Voigt tau 6.4 ms, {n} steps of {dec.dt_s * 1e3:.2f} ms = T1/60, "
+          f"{dec.newton_iterations.mean():.2f} Newton its/step): wall {wall:.2f} s, CPU {cpu:.2f} s, "
+          f"process peak RSS {_peak_rss_mb():.0f} MB (+{_peak_rss_mb() - rss0:.1f}); "
+          f"target 30 s -> wall/target {wall / 30.0:.2f}")
+
+
+def bench_decay_dt():
+    """Accuracy of the decay vs time step: damped period and zeta, Kelvin-Voigt tau = 6.4 ms."""
+    from matcal.solid import KelvinVoigt, StripModel, modal_analysis, simulate_decay
+    from matcal.solid.damping import modal_damping_ratio
+
+    model = StripModel.from_specimen(_decay95())
+    mo = modal_analysis(model, 1.0e6, 2)
+    kv = KelvinVoigt(0.0064)
+    zp = float(modal_damping_ratio(kv, mo.omega[0], mo.material_share[0]))
+    print(f"decay vs dt (1.5 s, 10 mm release): modal T1 {mo.periods_s[0]:.5f} s, "
+          f"predicted zeta {zp:.6f}")
+    for n in (40, 60, 80, 160):
+        dec, wall, cpu = _timed(simulate_decay, model, 1.0e6, kv, release_mm=10.0,
+                                duration_s=1.5, dt_s=mo.periods_s[0] / n)
+        zeta, wd = _fit_two_modes(dec.t_s, dec.tip_mm[:, 0], mo.omega[0], mo.omega[1])
+        print(f"  dt = T1/{n:<3d}: damped period {2 * np.pi / wd:.5f} s, zeta {zeta:.6f} "
+              f"({(zeta / zp - 1) * 100:+.2f} % vs prediction), CPU {cpu:.1f} s")
+
+
+def verify_modal_transient():
+    """Figures of the docs/solid.md verification rows (modal, transient, damping)."""
+    from scipy.special import jn_zeros
+
+    from matcal.solid import (KelvinVoigt, Maxwell, Rayleigh, StripModel, integrate,
+                              modal_analysis, simulate_decay, strip_system)
+    from matcal.solid.damping import complex_modal_frequency
+    from matcal.solid.transient import GeneralizedAlpha
+
+    rho, nu, L, h, E = 1120.0, 0.49, 0.095, 2.1e-3, 1.0e6
+    m = StripModel.from_dimensions(L, h, nu=nu, density_kg_m3=rho, orientation="decay")
+    c = np.sqrt(E / (1 - nu ** 2) * h ** 3 / 12 / (rho * h * L ** 4)) / (2 * np.pi)
+    b = modal_analysis(m, E, 2, prestress=False)
+    g01 = modal_analysis(m, E, 1, gravity=0.01)
+    x = m.s_mm / m.s_mm[-1]
+    bl, sig = 1.87510407, 0.734095514
+    phi = np.cosh(bl * x) - np.cos(bl * x) - sig * (np.sinh(bl * x) - np.sin(bl * x))
+    lat = b.shapes_mm[0, :, 0]
+    print(f"clamped-free (g = 0): f1/f_EB {b.frequencies_hz[0] / (3.5160 * c):.5f}, "
+          f"f2/f_EB {b.frequencies_hz[1] / (22.0345 * c):.5f}, g = 0.01: f1/f_EB "
+          f"{g01.frequencies_hz[0] / (3.5160 * c):.5f}; mode-1 shape max deviation "
+          f"{np.max(np.abs(lat / lat[-1] - phi / phi[-1])):.1e}")
+    _verify_linear_mixed()
+    hh = 0.25e-3
+    m2 = StripModel.from_dimensions(L, hh, nu=nu, density_kg_m3=rho, orientation="decay",
+                                    element_size_m=2 * hh)
+    f_chain = jn_zeros(0, 1)[0] / 2 * np.sqrt(9.81 / L) / (2 * np.pi)
+    Es = np.array([1e7, 3e6, 1e6, 3e5])
+    r = np.array([modal_analysis(m2, e, 1).frequencies_hz[0] for e in Es]) / f_chain
+    k = 12 * rho * 9.81 * L ** 3 / (Es / (1 - nu ** 2) * hh ** 2)
+    c0 = np.linalg.lstsq(np.stack([np.ones(4), k ** -0.5, 1 / k], 1), r, rcond=None)[0][0]
+    print(f"hanging chain (h = 0.25 mm): kappa {np.round(k).astype(int).tolist()} -> f1/f_chain "
+          f"{np.round(r, 4).tolist()}, extrapolated {c0:.4f}")
+    model = StripModel.from_specimen(_decay95())
+    mo = modal_analysis(model, E, 2)
+    for dmp, dur in ((Rayleigh(0.5, 0.01), 1.0), (KelvinVoigt(0.0064), 1.3),
+                     (Maxwell(((0.5, 0.01),)), 1.3)):
+        dec = simulate_decay(model, E, dmp, release_mm=10.0, duration_s=dur)
+        zeta, _ = _fit_two_modes(dec.t_s, dec.tip_mm[:, 0], mo.omega[0], mo.omega[1])
+        if isinstance(dmp, Rayleigh):
+            zp = dmp.alpha / (2 * mo.omega[0]) + dmp.beta * mo.material_share[0] * mo.omega[0] / 2
+        else:
+            lam = complex_modal_frequency(dmp, mo.omega[:1], mo.material_share[:1])[0]
+            zp = lam.imag / abs(lam)
+        print(f"strip decay {dmp}: zeta {zeta:.6f} vs modal prediction {zp:.6f} "
+              f"({(zeta / zp - 1) * 100:+.2f} %)")
+    nu3, mu3 = 0.4, 0.5e6
+    flag = StripModel.from_dimensions(0.35, 0.02, nu=nu3, density_kg_m3=1000.0, material="svk",
+                                      nx=40, ny=4)
+    T = 1 / 1.0995
+    tip = np.searchsorted(flag.free_dofs, flag.tip_dofs)
+    res, wall, cpu = _timed(integrate, strip_system(flag, 2 * mu3 * (1 + nu3), gravity=2.0),
+                            np.zeros(len(flag.free_dofs)), dt_s=T / 100,
+                            n_steps=int(np.ceil(5.0 * 100 / T)), scheme=GeneralizedAlpha(1.0),
+                            observe=lambda x: x[tip])
+    late = res.t_s > 2 * T
+    vals = []
+    for u in res.observed[late].T:
+        vals += [(u.max() + u.min()) / 2, (u.max() - u.min()) / 2]
+    z = res.observed[late, 1] - vals[2]
+    t = res.t_s[late]
+    up = np.flatnonzero((z[:-1] < 0) & (z[1:] >= 0))
+    f = 1 / np.mean(np.diff(t[up] - z[up] * (t[up + 1] - t[up]) / (z[up + 1] - z[up])))
+    ref = np.array([-14.305e-3, 14.305e-3, -63.607e-3, 65.160e-3])
+    err = (np.array(vals) / ref - 1) * 100
+    print(f"CSM3 ({flag.n_dofs} dofs, dt = T/100, rho_inf = 1, {len(res.t_s) - 1} steps, "
+          f"CPU {cpu:.0f} s): ux {vals[0] * 1e3:.3f} +- {vals[1] * 1e3:.3f} mm "
+          f"({err[0]:+.2f} %, {err[1]:+.2f} %), uy {vals[2] * 1e3:.3f} +- {vals[3] * 1e3:.3f} mm "
+          f"({err[2]:+.2f} %, {err[3]:+.2f} %), f {f:.4f} Hz ({(f / 1.0995 - 1) * 100:+.2f} %)")
+
+
+def _verify_linear_mixed():
+    """Saddle eigen-solve and damped decays of the tests' linear mixed P2/P1 strip."""
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+    from test_solid_transient import (_predicted_zeta, dense_modes, fit_damped,
+                                      linear_mixed_strip, start_in_mode)
+
+    from matcal.solid import KelvinVoigt, Maxwell, Rayleigh, eigenmodes, integrate
+
+    system, Km, Kg = linear_mixed_strip(geo=300.0, nx=8)
+    w_ref, _, _ = dense_modes(system, Km, Kg, k=3)
+    w, _, _ = eigenmodes(Km, Kg, system.mass, system.dynamic, 3)
+    print(f"saddle eigen-solve vs dense condensed: max rel. difference "
+          f"{np.max(np.abs(w / w_ref - 1)):.1e}")
+    system, Km, Kg = linear_mixed_strip(geo=200.0, nx=10)
+    w, s, V = dense_modes(system, Km, Kg)
+    x0 = start_in_mode(system, Km, Kg, V)
+    tip = int(np.argmax(np.abs(x0) * system.dynamic))
+    for dmp in (Rayleigh(0.5, 0.002), KelvinVoigt(0.004), Maxwell(((0.3, 0.01),))):
+        res = integrate(system, x0, dt_s=2 * np.pi / w[0] / 60, n_steps=300, damping=dmp,
+                        observe=lambda x: x[tip])
+        sg, wd = fit_damped(res.t_s, res.observed, w[0])
+        zp = _predicted_zeta(dmp, w[0], s[0])
+        print(f"linear mixed strip (share {s[0]:.3f}) {dmp}: zeta {sg / np.hypot(sg, wd):.6f} "
+              f"vs {zp:.6f} ({(sg / np.hypot(sg, wd) / zp - 1) * 100:+.2f} %)")
+
+
+def _decay95():
+    from pathlib import Path
+
+    from matcal.specimen import load_specimen
+    return load_specimen(Path(__file__).resolve().parents[1] / "data" / "specimens"
+                         / "moldstar30_decay95.toml")
+
+
+def _fit_two_modes(t, y, w1, w2):
+    """Two damped sinusoids + offset by least squares; (zeta_1, damped omega_1)."""
+    from scipy.optimize import least_squares
+
+    def resid(p):
+        A, s, wd, ph, c, B, s2, wd2, ph2 = p
+        return (A * np.exp(-s * t) * np.cos(wd * t + ph) + c
+                + B * np.exp(-s2 * t) * np.cos(wd2 * t + ph2) - y)
+    p = least_squares(resid, [y[0], 0.5, w1, 0, 0, 0.1 * y[0], 1.0, w2, 0], x_scale="jac").x
+    return p[1] / np.hypot(p[1], p[2]), p[2]
+
+
+if __name__ == "__main__":
+    bench_modal_transient()
+    if "--quick" not in sys.argv:
+        bench_decay_dt()
+        verify_modal_transient()
