@@ -236,3 +236,13 @@ def test_ci95_coverage_over_seeds(rho):
         lo, hi = res.params["E"].ci95
         hits += lo <= 1.0e6 <= hi
     assert hits >= 27, hits
+
+
+def test_hermite_shapes_match_exact_solves(spec):
+    prob = SagProblem([measure(*truth_sag(spec, 1e6), every=4)], spec, model="rod")
+    for E in (0.93e6, 1.0e6, 1.037e6):
+        h = prob._solve_hermite(E, 0.0, 0.0)
+        ex = prob.forward.solve(E)
+        assert np.max(np.abs(h.centerline_mm - ex.centerline_mm)) < 1e-6
+        assert np.max(np.abs(h.dcenterline_dE - ex.dcenterline_dE)) < 1e-3 * np.abs(
+            ex.dcenterline_dE).max()
