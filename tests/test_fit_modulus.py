@@ -246,3 +246,14 @@ def test_hermite_shapes_match_exact_solves(spec):
         assert np.max(np.abs(h.centerline_mm - ex.centerline_mm)) < 1e-6
         assert np.max(np.abs(h.dcenterline_dE - ex.dcenterline_dE)) < 1e-3 * np.abs(
             ex.dcenterline_dE).max()
+
+
+def test_thickness_invariance_in_the_solid(spec):
+    """The continuum model keeps E h^2 invariance to << a 1 % E change (budget's -2 holds)."""
+    from matcal.solid import StripModel, solve_static
+    a = solve_static(StripModel.from_specimen(spec), 1e6)
+    b = solve_static(StripModel.from_specimen(spec.replace(geometry={"thickness_mm": 2.2})),
+                     1e6 * (2.1 / 2.2) ** 2)
+    c = solve_static(StripModel.from_specimen(spec), 1.01e6)
+    rms = lambda p, q: float(np.sqrt(np.mean(project_to_curve(p, q).distance ** 2)))  # noqa
+    assert rms(b.centerline_mm, a.centerline_mm) < 0.1 * rms(c.centerline_mm, a.centerline_mm)
