@@ -119,3 +119,30 @@ def test_zero_state_is_stress_free_and_mass_is_exact():
     assert np.isclose(load[:model.n_u].sum(), -1200.0 * 9.81 * 0.03 * 0.002, rtol=1e-6)
     tip = model.load_vector(gravity=0.0, tip_load_N=[0.0, 2.0])
     assert np.isclose(tip.sum(), 2.0 / model.width_m)
+
+
+@pytest.mark.parametrize("formulation, nu", [("displacement", 0.3), ("mixed", 0.49)])
+def test_axisymmetric_lame_cylinder(formulation, nu):
+    """Thick cylinder a < r < b in plane strain (u_z = 0), u_r(a) = 0, radial traction at b.
+
+    Exact (linear): u_r = C1 (r - a^2 / r), C1 = s_b / (2 (lam + mu) + 2 mu a^2 / b^2).
+    """
+    import dataclasses
+
+    from matcal.solid import newton
+
+    a, b, H, E = 0.01, 0.03, 0.004, 1.0e6
+    model = StripModel.from_dimensions(b - a, H, nu=nu, density_kg_m3=1.0, formulation=formulation,
+                                       plane="axisymmetric", nx=8, ny=2, x0_m=a)
+    # rollers on every node (u_z = 0: plane strain along the axis), u_r(a) = 0 from the clamp
+    fixed = np.union1d(model.clamped_dofs, np.flatnonzero(model.dof_component == 1))
+    model = dataclasses.replace(model, clamped_dofs=fixed,
+                                free_dofs=np.setdiff1d(np.arange(model.n_dofs), fixed))
+    s_b = 1e-6 * E
+    load = model.load_vector(gravity=0.0, tip_load_N=[s_b * b * H, 0.0])   # per radian
+    st, _, _ = newton(model, model.zero_state(), E, load, rtol=1e-11)
+    mu, lam = E / (2 * (1 + nu)), E * nu / ((1 + nu) * (1 - 2 * nu))
+    C1 = s_b / (2 * (lam + mu) + 2 * mu * a ** 2 / b ** 2)
+    r = model.strip.s_m + a
+    u_r = st.u[model.midline_dofs[:, 0]]
+    np.testing.assert_allclose(u_r, C1 * (r - a ** 2 / r), rtol=1e-4, atol=1e-4 * C1 * b)

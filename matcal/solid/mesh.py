@@ -40,6 +40,9 @@ class StripMesh:
         Elements along the length and across the thickness (ny even).
     kappa0 : float
         Initial (stress-free) curvature, 1/m.
+    x0 : float
+        Model-frame X of the clamp edge, m (0, or the inner radius of an
+        axisymmetric annulus).
     s_m : (n,) ndarray
         Reference arc length of the mid-line nodes from the clamp edge, m
         (element vertices and edge midpoints, n = 2 nx + 1).
@@ -52,10 +55,13 @@ class StripMesh:
     ny: int
     kappa0: float
     s_m: np.ndarray
+    x0: float = 0.0
 
     def reference_midline(self) -> np.ndarray:
         """Undeformed mid-line at ``s_m``, (n, 2) ndarray, m (model frame)."""
-        return np.stack(_arc_map(self.s_m, np.zeros_like(self.s_m), self.kappa0), axis=1)
+        mid = np.stack(_arc_map(self.s_m, np.zeros_like(self.s_m), self.kappa0), axis=1)
+        mid[:, 0] += self.x0
+        return mid
 
 
 def default_divisions(length_m: float, thickness_m: float,
@@ -96,7 +102,7 @@ def graded_divisions(length_m: float, h_max: float, h_root: float,
 
 
 def strip_mesh(length_m: float, thickness_m: float, nx, ny: int = 2,
-               kappa0: float = 0.0, clamp_edge=None) -> StripMesh:
+               kappa0: float = 0.0, clamp_edge=None, x0: float = 0.0) -> StripMesh:
     """Mesh the free part of a strip.
 
     Parameters
@@ -117,6 +123,9 @@ def strip_mesh(length_m: float, thickness_m: float, nx, ny: int = 2,
         flag attached to a cylinder of radius r: ``sqrt(r**2 - Y**2) - r``.
         The mid-line must start at the clamp edge (``c(0) = 0``); reference
         points are stretched linearly, ``X' = c(Y) + X (L - c(Y)) / L``.
+    x0 : float
+        Shift of the whole mesh along X, m: in axisymmetry the clamp face sits
+        at radius ``x0`` (an annulus ``x0 <= r <= x0 + length_m``).
 
     Returns
     -------
@@ -154,9 +163,12 @@ def strip_mesh(length_m: float, thickness_m: float, nx, ny: int = 2,
     if kappa0 != 0.0:
         xs, ys = _arc_map(base.doflocs[0], base.doflocs[1], kappa0)
         base = dataclasses.replace(base, doflocs=np.vstack([xs, ys]))
+    if x0 != 0.0:
+        base = dataclasses.replace(base, doflocs=base.doflocs + np.array([[float(x0)], [0.0]]))
     s = np.empty(2 * nx + 1)
     s[0::2], s[1::2] = X, 0.5 * (X[:-1] + X[1:])
-    return StripMesh(base, float(length_m), float(thickness_m), nx, ny, float(kappa0), s)
+    return StripMesh(base, float(length_m), float(thickness_m), nx, ny, float(kappa0), s,
+                     float(x0))
 
 
 def _arc_map(X, Y, kappa0):

@@ -116,7 +116,8 @@ class StripModel:
                         formulation: str = "mixed", plane: str = "strain",
                         orientation: str = "sag", nx: int | None = None, ny: int = 2,
                         element_size_m: float | None = None, width_m: float = 1.0,
-                        kappa0: float = 0.0, clamp_edge=None) -> "StripModel":
+                        kappa0: float = 0.0, clamp_edge=None,
+                        x0_m: float = 0.0) -> "StripModel":
         """Model from raw numbers (SI).
 
         Parameters
@@ -140,6 +141,9 @@ class StripModel:
             Uniform initial curvature, 1/m.
         clamp_edge : callable or None
             Curved clamp face ``c(Y) -> X offset`` (see :func:`strip_mesh`).
+        x0_m : float
+            Model-frame X of the clamp edge; in axisymmetry the inner radius
+            (must be >= 0 there). Centerlines include it.
         """
         check_plane(plane)
         if formulation not in FORMULATIONS:
@@ -153,7 +157,9 @@ class StripModel:
         law = make_law(material, nu, plane)
         if nx is None:
             nx, ny = default_divisions(length_m, thickness_m, element_size_m, ny)
-        strip = strip_mesh(length_m, thickness_m, nx, ny, kappa0, clamp_edge)
+        if plane == "axisymmetric" and x0_m < 0:
+            raise InputError(f"axisymmetric strip needs x0_m (inner radius) >= 0, got {x0_m}")
+        strip = strip_mesh(length_m, thickness_m, nx, ny, kappa0, clamp_edge, x0_m)
         return cls._build(strip, law, material, formulation, plane, orientation,
                           float(nu), float(density_kg_m3), float(width_m))
 

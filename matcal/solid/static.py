@@ -226,7 +226,7 @@ def _elastica_start(model, E, gravity, angle, tip_load_N):
     sol = solve_elastica(strip.length_m, EI, q, P, strip.kappa0)
     if sol is None:
         return None
-    locs = model.ub.doflocs
+    locs = model.ub.doflocs - np.array([[strip.x0], [0.0]])
     X, Y = straight_coordinates(locs, strip.kappa0)
     pos = elastica_guess(np.clip(X, 0.0, strip.length_m), Y, sol)
     u = pos[model.dof_component, np.arange(model.n_u)] - locs[model.dof_component, np.arange(model.n_u)]
