@@ -105,21 +105,38 @@ def strip_feature(image, pitch_px: float, strip_px: float) -> tuple:
     strip_px : float
         Expected strip thickness in px (the paper model must fill it).
     """
-    import cv2
     img = image.astype(np.float32)
+    paper, n = paper_model(img, pitch_px, strip_px)
+    mx = img.max(axis=2)
+    D = 1.0 - (img + 1.0) / (paper + 1.0)      # linear in coverage (blurred edges)
+    perp = D - (D @ n)[..., None] * n
+    E = np.sqrt(np.sum(perp * perp, axis=2))
+    V = img.max(axis=2) / np.maximum(paper.max(axis=2), 1.0)
+    return E.astype(np.float32), V.astype(np.float32), mx
+
+
+def paper_model(img, pitch_px: float, strip_px: float):
+    """Local paper colour (lines, strip filled; clamp left out) and the ink direction.
+
+    Parameters
+    ----------
+    img : (h, w, 3) float32 BGR
+
+    Returns
+    -------
+    paper : (h, w, 3) float32
+    ink : (3,) unit colour direction of the grid ink in ``1 - I/P`` space
+    """
+    import cv2
     k = int(max(2.5 * strip_px, 2.2 * pitch_px, 9)) | 1
     paper = cv2.morphologyEx(img, cv2.MORPH_CLOSE, cv2.getStructuringElement(cv2.MORPH_RECT, (k, k)))
     mx = img.max(axis=2)
     w = (mx > 0.4 * float(np.percentile(mx, 95))).astype(np.float32)   # not the clamp
     num = cv2.GaussianBlur(paper * w[..., None], (0, 0), k / 4.0)
     den = cv2.GaussianBlur(w, (0, 0), k / 4.0)[..., None]
-    paper = np.where(den > 1e-3, num / np.maximum(den, 1e-3), paper)
-    D = 1.0 - (img + 1.0) / (paper + 1.0)      # linear in coverage (blurred edges)
-    n = _ink_direction(D, img, paper)
-    perp = D - (D @ n)[..., None] * n
-    E = np.sqrt(np.sum(perp * perp, axis=2))
-    V = img.max(axis=2) / np.maximum(paper.max(axis=2), 1.0)
-    return E.astype(np.float32), V.astype(np.float32), mx
+    paper = np.where(den > 1e-3, num / np.maximum(den, 1e-3), paper).astype(np.float32)
+    D = 1.0 - (img + 1.0) / (paper + 1.0)
+    return paper, _ink_direction(D, img, paper).astype(np.float32)
 
 
 def _ink_direction(D, img, paper) -> np.ndarray:

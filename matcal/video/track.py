@@ -30,7 +30,7 @@ import numpy as np
 
 from ..errors import InputError, MeasurementError
 from .io import MediaReader, open_media
-from .strip import _edges_rims, _fit_line, _ink_direction, lab_axes, measure_strip
+from .strip import _edges_rims, _fit_line, lab_axes, measure_strip, paper_model
 
 __all__ = ["track_tip", "save_trace", "TipTracker"]
 
@@ -58,20 +58,14 @@ class TipTracker:
     """
 
     def __init__(self, image, camera, spec, stations_mm=None, reach_w: float = 8.0):
-        import cv2
         self.camera, self.spec = camera, spec
         m = measure_strip(image, camera, spec)
         self.first = m
         self.look = m.look
         mmpp = camera.mm_per_px
         self.w = float(np.median(m.width_mm)) / mmpp          # apparent width, px
-        k = int(max(2.5 * self.w, 2.2 * camera.pitch_mm / mmpp, 9)) | 1
-        img = image.astype(np.float32)
-        paper = cv2.morphologyEx(img, cv2.MORPH_CLOSE,
-                                 cv2.getStructuringElement(cv2.MORPH_RECT, (k, k)))
-        self.paper = np.ascontiguousarray(cv2.GaussianBlur(paper, (0, 0), k / 4.0) + 1.0)
-        D = 1.0 - (img + 1.0) / self.paper
-        self.ink = _ink_direction(D, img, paper).astype(np.float32)
+        paper, self.ink = paper_model(image.astype(np.float32), camera.pitch_mm / mmpp, self.w)
+        self.paper = np.ascontiguousarray(paper + 1.0)
         self.origin_mm = camera.px_to_mm(m.origin_px[None])[0]
         self.axes = lab_axes(spec.setup.clamp_side)
         c = m.centerline_px
@@ -80,6 +74,8 @@ class TipTracker:
         self.con0 = None
         self.stations = self._setup_stations(m, stations_mm)
         self.reach = float(reach_w)
+        #: largest tip move along the strip between frames, px (larger: rejected)
+        self.max_along_px = 0.5 * self.w
 
     def _setup_stations(self, m, stations_mm):
         if not stations_mm:
@@ -147,7 +143,7 @@ class TipTracker:
                 return None
             k = k[0]
             return c + (o[k - 1] + 0.25 * (v[k - 1] - half) / (v[k - 1] - v[k])) * d
-        sel = o > -0.3 * self.w
+        sel = (o > 0.3 * self.w) & (o < 1.8 * self.w)    # end rim near the predicted tip
         k = np.nonzero(sel)[0][np.argmax(v[sel])]
         win = slice(max(k - 6, 0), k + 7)
         wv = np.maximum(v[win] - outer, 0.0)
@@ -206,6 +202,11 @@ class TipTracker:
         if np.hypot(*(r[0] - pred)) > 0.2 * self.w:   # prediction was off: re-centre once
             r = self._locate(image, r[0], r[1]) or r
         tip, t, q = r
+        if abs((tip - s.tip) @ s.t) > self.max_along_px:
+            # a hanging tip moves sideways; a jump along the strip is a false end edge
+            s.vel = np.zeros(2)
+            s.tip = s.tip + ((tip - s.tip) @ np.array([-s.t[1], s.t[0]])) * np.array([-s.t[1], s.t[0]])
+            return np.full(2, np.nan), 0.0, self._stations_at(image)
         s.vel, s.tip, s.t = tip - s.tip, tip, t
         return tip, q, self._stations_at(image)
 
