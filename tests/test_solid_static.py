@@ -47,6 +47,29 @@ def test_result_frame_and_shapes(sag_model, sag_1mpa):
     assert st.load_fraction == 1.0
 
 
+def test_centerline_at_requested_arc_lengths(sag_model, sag_1mpa):
+    st = sag_1mpa
+    # at the nodes the interpolation returns the nodal values
+    np.testing.assert_allclose(sag_model.centerline_mm(st.state, st.s_mm), st.centerline_mm,
+                               atol=1e-12)
+    s = np.linspace(0.0, 88.3, 57)
+    cl = sag_model.centerline_mm(st.state, s)
+    # the deformed mid-line stretches little (< 0.5 % next to the clamp, where it is in tension)
+    seg = np.linalg.norm(np.diff(cl, axis=0), axis=1)
+    np.testing.assert_allclose(seg, np.diff(s), rtol=5e-3)
+    # piecewise-quadratic interpolation reproduces a quadratic field exactly
+    X = sag_model.ub.doflocs[0]
+    vec = np.where(sag_model.dof_component == 1, X ** 2, 0.0)
+    np.testing.assert_allclose(sag_model.midline_displacement_mm(vec, s)[:, 1],
+                               1e3 * (s * 1e-3) ** 2, rtol=1e-12)
+    other = solve_static(sag_model, 1.0e6, warm=st, s_mm=s)
+    np.testing.assert_allclose(other.centerline_mm, cl, atol=1e-6)
+    assert other.dcenterline_dE.shape == (57, 2)
+    np.testing.assert_allclose(other.tip_mm, st.tip_mm, atol=1e-6)
+    with pytest.raises(InputError, match="s_mm"):
+        solve_static(sag_model, 1.0e6, s_mm=[-1.0, 10.0])
+
+
 @pytest.mark.parametrize("E", [0.0, -1.0, float("nan"), "abc"])
 def test_bad_modulus(sag_model, E):
     with pytest.raises(InputError, match="E must be"):

@@ -379,18 +379,53 @@ class StripModel:
         return Kuu.toarray() - Kup @ X
 
     # ------------------------------------------------------------ output
-    def centerline_mm(self, state: State | np.ndarray) -> np.ndarray:
-        """Deformed mid-line in the lab frame at ``strip.s_m``, (n, 2) ndarray, mm.
+    def centerline_mm(self, state: State | np.ndarray, s_mm=None) -> np.ndarray:
+        """Deformed mid-line in the lab frame, (n, 2) ndarray, mm.
 
-        Accepts a State or a displacement-like vector of length n_u or n_dofs.
+        At the mid-line nodes ``self.s_mm`` by default, or at arc lengths
+        ``s_mm`` (mm, 0 ... free length) by the quadratic element
+        interpolation along the mid-line (exact for the FE field). Accepts a
+        State or a dof vector of length n_u or n_dofs.
         """
         u = state.u if isinstance(state, State) else np.asarray(state)
-        ref = self.strip.reference_midline()
-        return (ref + u[self.midline_dofs]) @ self.R_lab.T * 1e3
+        nodes = self.strip.reference_midline() + u[self.midline_dofs]
+        if s_mm is not None:
+            nodes = self.midline_weights(s_mm) @ nodes
+        return nodes @ self.R_lab.T * 1e3
 
-    def midline_displacement_mm(self, vec: np.ndarray) -> np.ndarray:
-        """A dof vector's mid-line values rotated to the lab frame, (n, 2), mm per unit."""
-        return np.asarray(vec)[self.midline_dofs] @ self.R_lab.T * 1e3
+    def midline_displacement_mm(self, vec: np.ndarray, s_mm=None) -> np.ndarray:
+        """A dof vector's mid-line values rotated to the lab frame, (n, 2), mm per unit.
+
+        ``s_mm`` as in :meth:`centerline_mm`.
+        """
+        vals = np.asarray(vec)[self.midline_dofs]
+        if s_mm is not None:
+            vals = self.midline_weights(s_mm) @ vals
+        return vals @ self.R_lab.T * 1e3
+
+    def midline_weights(self, s_mm) -> np.ndarray:
+        """Interpolation matrix from the mid-line nodes to arc lengths ``s_mm``, (m, n).
+
+        Quadratic Lagrange weights on each element's (vertex, midpoint, vertex).
+
+        Raises
+        ------
+        InputError
+            ``s_mm`` not a 1-D array inside [0, free length].
+        """
+        s = np.asarray(s_mm, float).reshape(-1) * 1e-3
+        L = self.strip.length_m
+        if not np.all(np.isfinite(s)) or np.any(s < -1e-9 * L) or np.any(s > L * (1 + 1e-9)):
+            raise InputError(f"s_mm must lie in [0, {L * 1e3:.6g}] mm")
+        Xv = self.strip.s_m[0::2]
+        e = np.clip(np.searchsorted(Xv, s, side="right") - 1, 0, Xv.size - 2)
+        xi = 2.0 * (s - Xv[e]) / (Xv[e + 1] - Xv[e]) - 1.0
+        W = np.zeros((s.size, self.strip.s_m.size))
+        rows = np.arange(s.size)
+        W[rows, 2 * e] = 0.5 * xi * (xi - 1.0)
+        W[rows, 2 * e + 1] = 1.0 - xi ** 2
+        W[rows, 2 * e + 2] = 0.5 * xi * (xi + 1.0)
+        return W
 
     @property
     def s_mm(self) -> np.ndarray:

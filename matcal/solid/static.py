@@ -118,7 +118,7 @@ def newton(model: StripModel, state: State, E: float, load: np.ndarray,
 
 def solve_static(model: StripModel, E: float, gravity: float = 9.81,
                  gravity_angle_rad: float = 0.0, tip_load_N=None, effects=None,
-                 warm: "StaticResult | State | None" = None) -> StaticResult:
+                 warm: "StaticResult | State | None" = None, s_mm=None) -> StaticResult:
     """Equilibrium under self-weight (and an optional tip load) with dx/dE.
 
     Parameters
@@ -138,6 +138,9 @@ def solve_static(model: StripModel, E: float, gravity: float = 9.81,
         via ``StripModel.from_specimen(kappa0_per_m=...)``).
     warm : StaticResult or State or None
         Previous equilibrium (nearby E or load): Newton starts there at full load.
+    s_mm : (m,) array_like or None
+        Arc lengths (mm) at which to report the centerline and its E-derivative;
+        default the mid-line nodes (``model.s_mm``).
 
     Returns
     -------
@@ -155,19 +158,22 @@ def solve_static(model: StripModel, E: float, gravity: float = 9.81,
         raise InputError(f"gravity must be >= 0 m/s^2, got {gravity}")
     angle = gravity_angle_rad + _effect_tilt(effects)
     load = model.load_vector(gravity, angle, tip_load_N)
+    if s_mm is not None:
+        model.midline_weights(s_mm)          # validate before solving
     if not np.any(load):
         st = model.zero_state()
-        return _result(model, st, E, model.factor_free(model.tangent_total(st, E)), load, 0, 0)
+        return _result(model, st, E, model.factor_free(model.tangent_total(st, E)), load, 0, 0,
+                       s_mm)
     start = _warm_guess(model, warm, E)
     if start is None:
         start = _elastica_start(model, E, gravity, angle, tip_load_N)
     if start is not None:
         out = newton(model, start, E, load)
         if out is not None:
-            return _result(model, out[0], E, out[1], load, out[2], 1)
+            return _result(model, out[0], E, out[1], load, out[2], 1, s_mm)
         log.info("Newton from the warm/elastica start did not converge; load stepping")
     st, lu, n_it, n_steps = _load_stepping(model, E, load)
-    return _result(model, st, E, lu, load, n_it, n_steps)
+    return _result(model, st, E, lu, load, n_it, n_steps, s_mm)
 
 
 def _load_stepping(model, E, load):
@@ -235,12 +241,14 @@ def _elastica_start(model, E, gravity, angle, tip_load_N):
     return State(u, np.zeros(model.n_p))
 
 
-def _result(model, st, E, lu, load, n_it, n_steps) -> StaticResult:
+def _result(model, st, E, lu, load, n_it, n_steps, s_mm=None) -> StaticResult:
     dx = -model.solve_free(lu, load / E)
-    cl = model.centerline_mm(st)
-    dcl = model.midline_displacement_mm(dx)
-    return StaticResult(cl, model.s_mm, cl[-1].copy(), dcl, dcl[-1].copy(), 1.0,
-                        int(n_it), int(n_steps), float(E), st, dx)
+    cl = model.centerline_mm(st, s_mm)
+    dcl = model.midline_displacement_mm(dx, s_mm)
+    tip = model.centerline_mm(st)[-1]
+    dtip = model.midline_displacement_mm(dx)[-1]
+    s_out = model.s_mm if s_mm is None else np.asarray(s_mm, float).reshape(-1)
+    return StaticResult(cl, s_out, tip, dcl, dtip, 1.0, int(n_it), int(n_steps), float(E), st, dx)
 
 
 def _check_E(E) -> float:
