@@ -323,3 +323,15 @@ def test_decay_records_centerlines(strip95):
     np.testing.assert_allclose(dec.centerlines_mm[:, -1], dec.tip_mm[::2], atol=1e-9)
     assert dec.tip_mm[0, 0] == pytest.approx(dec.static.tip_mm[0] - 4.0, abs=1e-3)
     assert dec.pull_N < 0
+
+
+def test_sag_strip_is_pulled_vertically(sag_specimen):
+    """A sag cantilever is released from a vertical tip offset (lab y)."""
+    from matcal.solid import StripModel
+    from matcal.solid.transient import simulate_decay
+    model = StripModel.from_specimen(sag_specimen)
+    dec = simulate_decay(model, 1.0e6, Rayleigh(0.5, 0.002), release_mm=3.0,
+                         duration_s=0.02, dt_s=0.005)
+    assert dec.tip_mm[0, 1] == pytest.approx(dec.static.tip_mm[1] + 3.0, abs=1e-3)
+    assert dec.pull_N > 0
+    assert dec.tip_mm[-1, 1] < dec.tip_mm[0, 1]          # falls back after release

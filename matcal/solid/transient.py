@@ -488,17 +488,18 @@ def full_vector(model, xf) -> np.ndarray:
 
 @dataclass(frozen=True)
 class DecayResult:
-    """Free decay of a hanging strip after a lateral tip pull.
+    """Free decay of a strip after a tip pull (hanging: lateral; sag: vertical).
 
     Attributes
     ----------
     t_s : (nt,) ndarray, s (0 = release)
-    tip_mm : (nt, 2) ndarray, mm, lab frame (rest tip near (0, -L))
+    tip_mm : (nt, 2) ndarray, mm, lab frame (hanging strip: rest tip near (0, -L))
     centerlines_mm : (nc, n, 2) ndarray or None, mm, every ``centerline_every`` steps
     centerline_t_s : (nc,) ndarray or None, s
     s_mm : (n,) ndarray, mm, arc length of the centerline samples
     dt_s : float, s
-    pull_N : float, lateral tip force that held the release shape, N (whole width)
+    pull_N : float, tip force (lab x for decay, y for sag) that held the release shape,
+        N (whole width)
     static : StaticResult, gravity equilibrium (before the pull)
     newton_iterations : (nt-1,) int ndarray
     """
@@ -519,7 +520,7 @@ def simulate_decay(model, E: float, damping=None, release_mm: float = 10.0,
                    gravity: float = 9.81, steps_per_period: int = 60,
                    centerline_every: int | None = None,
                    scheme: GeneralizedAlpha = GeneralizedAlpha(0.9)) -> DecayResult:
-    """Gravity equilibrium, lateral tip pull to ``release_mm``, release, free decay.
+    """Gravity equilibrium, tip pull to ``release_mm``, release, free decay.
 
     Parameters
     ----------
@@ -527,7 +528,8 @@ def simulate_decay(model, E: float, damping=None, release_mm: float = 10.0,
     E : float, Pa
     damping : Rayleigh, KelvinVoigt, Maxwell or None
     release_mm : float
-        Lateral tip displacement at release, mm (from the gravity equilibrium).
+        Tip displacement at release across the strip, mm, from the gravity
+        equilibrium: lab x for a hanging (decay) strip, lab y for a sag strip.
     duration_s : float, s
     dt_s : float or None
         Time step, s; default: first period about the equilibrium / ``steps_per_period``.
@@ -589,20 +591,24 @@ class _Recorder:
 
 
 def _pull_tip(model, E, st0, release_mm, gravity, tol_mm=1e-4, maxit=12):
-    """Static lateral tip force (lab x, N) putting the tip at x0 + release_mm (secant)."""
+    """Static dead tip force (N, lab frame) moving the tip by release_mm across the strip.
+
+    "Across" is lab x for a hanging (decay) strip and lab y for a sag
+    cantilever. Secant iteration on the force, started from the tangent
+    compliance at the gravity equilibrium. Returns (StaticResult, force N).
+    """
     from .static import solve_static
 
-    x0 = st0.tip_mm[0]
-    P, prev = None, None
-    # first guess from the tangent compliance at the equilibrium
+    k = 0 if model.orientation == "decay" else 1
+    e = np.eye(2)[k]
+    x0 = st0.tip_mm[k]
     lu = model.factor_free(model.tangent_total(st0.state, E))
-    unit = model.load_vector(0.0, tip_load_N=(1.0, 0.0))
-    c = (model.midline_displacement_mm(model.solve_free(lu, unit)))[-1, 0]
-    P = release_mm / c
-    st = None
+    unit = model.load_vector(0.0, tip_load_N=e)
+    c = model.midline_displacement_mm(model.solve_free(lu, unit))[-1, k]
+    P, prev, st = release_mm / c, None, None
     for _ in range(maxit):
-        st = solve_static(model, E, gravity=gravity, tip_load_N=(P, 0.0), warm=st or st0)
-        err = st.tip_mm[0] - x0 - release_mm
+        st = solve_static(model, E, gravity=gravity, tip_load_N=P * e, warm=st or st0)
+        err = st.tip_mm[k] - x0 - release_mm
         if abs(err) <= tol_mm:
             return st, P
         if prev is None:
