@@ -44,13 +44,14 @@ def end_to_end(duration_s: float = 8.0) -> None:
                 "--out", str(Path(tmp) / "out")]
         args = build_parser().parse_args(argv)
         args.argv = ["matcal", *argv]
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         args.func(args)
-        total = time.perf_counter() - t0
+        total, cpu = time.perf_counter() - t0, time.process_time() - c0
         times = dict(getattr(args, "times", {}))
         rec = json.loads((Path(tmp) / "out" / "calibration.json").read_text())
     rest = total - sum(times.values())
-    print(f"fit-damping end to end: {total:.1f} s (target <= 30 s)")
+    print(f"fit-damping end to end: {total:.1f} s wall, {cpu:.1f} s CPU of this process "
+          f"(target <= 30 s; wall time includes waiting for the 2 shared cores)")
     for k, v in sorted(times.items(), key=lambda kv: -kv[1]):
         print(f"  {k:<14} {v:7.2f} s  {100 * v / total:5.1f} %")
     print(f"  {'record+report':<14} {rest:7.2f} s  {100 * rest / total:5.1f} %")

@@ -112,6 +112,16 @@ def test_one_video_one_parameter_and_transient_check(two_lengths, tmp_path, caps
     assert abs(chk["zeta_error"]) < 0.05 and abs(chk["period_error"]) < 0.01
 
 
+def test_specimen_without_modulus_is_measurement_only(two_lengths, tmp_path, capsys):
+    _, files = two_lengths
+    rc, cap = run_cli([files[0][0], "--specimen", files[0][1], "--out", tmp_path], capsys)
+    assert rc == 0, cap.err
+    rec = json.loads((tmp_path / "calibration.json").read_text())
+    assert rec["parameters"] == {} and rec["model"]["damping"] is None
+    assert rec["specimen"]["name"] == "ms30-95"
+    assert any("no modulus" in w for w in rec["fit"]["warnings"])
+
+
 def test_kelvin_voigt_with_modulus_record(two_lengths, tmp_path, capsys):
     _, files = two_lengths
     from matcal.record import build_record, write_record
@@ -127,7 +137,7 @@ def test_kelvin_voigt_with_modulus_record(two_lengths, tmp_path, capsys):
     assert rec["parameters"]["tau"]["unit"] == "s" and rec["parameters"]["tau"]["value"] > 0
 
 
-@pytest.mark.parametrize("case", ["flat", "band", "band_order", "nspec", "sag_spec", "no_E",
+@pytest.mark.parametrize("case", ["flat", "band", "band_order", "nspec", "sag_spec",
                                   "missing", "exists", "sag_photo"])
 def test_bad_input_one_line_no_record(two_lengths, tmp_path, capsys, case):
     d, files = two_lengths
@@ -151,8 +161,6 @@ def test_bad_input_one_line_no_record(two_lengths, tmp_path, capsys, case):
         sag.write_text(spec.read_text().replace('test = "decay"', 'test = "sag"').replace(
             'clamp_side = "top"', 'clamp_side = "left"'))
         argv += ["--specimen", sag, "--E", E]
-    elif case == "no_E":
-        argv += ["--specimen", spec]
     elif case == "missing":
         argv = [tmp_path / "nope.csv", "--out", out]
     elif case == "sag_photo":   # a sag image passed to fit-damping

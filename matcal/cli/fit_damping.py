@@ -153,8 +153,7 @@ def run(args) -> int:
     specs = _specimens(args)
     E = _modulus(args)
     if specs and E is None:
-        raise InputError("mapping to material damping needs the modulus: give --modulus CAL.json "
-                         "or --E PA (or drop --specimen for the measurement only)")
+        _say("no --modulus/--E: measurement only (material damping needs the modulus)")
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise InputError(f"--out {out} exists and is not a directory")
@@ -177,7 +176,7 @@ def run(args) -> int:
         analyses.append(an)
         extras.append(extra)
     result, points, check = None, None, None
-    if specs:
+    if specs and E is not None:
         result, points, check = _material(analyses, specs, E, args, times)
     rec = _record(args, analyses, extras, specs, E, result, points, check)
     _say("writing the record and the report ...")
@@ -253,9 +252,11 @@ def _record(args, analyses, extras, specs, E, result, points, check) -> dict:
             fit["transient_check"] = check.to_record()
     else:
         params = {}
+        notes = [] if not specs else ["no modulus given (--modulus/--E): material damping "
+                                      "not fitted, measurement only"]
         fit = {"residual_rms_mm": an.residual_rms if an.unit == "mm" else None,
                "n_points": int(an.fit.n_points), "residual_rms": an.residual_rms,
-               "residual_unit": an.unit, "warnings": list(an.fit.warnings)}
+               "residual_unit": an.unit, "warnings": notes + list(an.fit.warnings)}
     model = {"kinematics": "large-deformation", "material": "neo-hookean" if specs else None,
              "damping": args.model if result is not None else None, "effects": []}
     spec_arg = None if not specs else (specs if len(specs) > 1 else specs[0])

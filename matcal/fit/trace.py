@@ -330,6 +330,8 @@ class DecayAnalysis:
         dep = self.amplitude_dependence
         out["amplitude_dependent"] = bool(dep.amplitude_dependent) if dep else None
         out["amplitude_dependence"] = dep.to_record() if dep else None
+        if dep is not None and dep.amplitude_dependent:   # the line's zero-amplitude value
+            out["damping_ratio_zero_amplitude"] = dep.zeta_0
         return out
 
 
