@@ -25,9 +25,17 @@ from types import SimpleNamespace
 import numpy as np
 from skfem import BilinearForm, LinearForm
 
+from ..errors import ConvergenceError
 from .kinematics import det3, ddot, gradient3, identity3, inv3, mul, weight
 
-__all__ = ["point_fields", "make_forms", "mass_form", "body_force_form", "traction_form"]
+__all__ = ["InvertedElementError", "point_fields", "make_forms", "mass_form", "body_force_form", "traction_form"]
+
+
+class InvertedElementError(ConvergenceError, FloatingPointError):
+    """A state with J <= 0 at some quadrature point (an inverted element).
+
+    Also a FloatingPointError, which is what callers caught before it existed.
+    """
 
 
 def point_fields(law, u_field, p_field, x, axisymmetric: bool, mixed: bool) -> dict:
@@ -54,7 +62,8 @@ def point_fields(law, u_field, p_field, x, axisymmetric: bool, mixed: bool) -> d
     C = mul(np.swapaxes(F, 0, 1), F)
     J = det3(F)
     if np.any(J <= 0.0):
-        raise FloatingPointError("inverted element (J <= 0)")
+        n_bad = int(np.count_nonzero(np.any(J <= 0.0, axis=1)))
+        raise InvertedElementError(f"deformation inverts {n_bad} element(s) (J <= 0)")
     Cinv = inv3(C)
     g = law.constraint(C, J)
     p = p_field if mixed else law.lam * g

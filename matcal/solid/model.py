@@ -367,8 +367,8 @@ class StripModel:
     def condense_pressure(self, K: sp.spmatrix) -> np.ndarray:
         """Schur complement ``K_uu - K_up K_pp^-1 K_pu`` of a saddle matrix, dense (n_u, n_u).
 
-        For the displacement formulation returns ``K`` as a dense array.
-        Cost ~ n_u^2 n_p / ... : meant for the small strip meshes (n_u ~ 10^3).
+        For the displacement formulation returns ``K`` as a dense array. Dense
+        output: meant for the small strip meshes (n_u ~ 10^3).
         """
         K = sp.csr_matrix(K)
         n = self.n_u

@@ -20,6 +20,7 @@ import numpy as np
 
 from ..errors import ConvergenceError, InputError
 from .elastica import elastica_guess, solve_elastica, straight_coordinates
+from .forms import InvertedElementError
 from .model import State, StripModel
 
 __all__ = ["StaticResult", "solve_static", "newton"]
@@ -93,7 +94,7 @@ def newton(model: StripModel, state: State, E: float, load: np.ndarray,
         st = model.state_from_x(x)
         try:
             fl = model.fields(st)
-        except FloatingPointError:
+        except InvertedElementError:
             return None
         r = (model.internal_force(st, E, fl) - load)[f]
         nu_free = np.searchsorted(f, model.n_u)
