@@ -335,3 +335,28 @@ def test_sag_strip_is_pulled_vertically(sag_specimen):
     assert dec.tip_mm[0, 1] == pytest.approx(dec.static.tip_mm[1] + 3.0, abs=1e-3)
     assert dec.pull_N > 0
     assert dec.tip_mm[-1, 1] < dec.tip_mm[0, 1]          # falls back after release
+
+
+def test_kelvin_voigt_operator_is_the_stress_rate_form(strip95):
+    """tau S v == int tau dS_e/dt : delta E dV on the strip (S_e rate by central differences)."""
+    import scipy.sparse.linalg as spla
+    from matcal.solid import solve_static
+    from matcal.solid.transient import _MaterialRate, strip_system
+    model, modes = strip95
+    E, tau = 1.0e6, 0.0064
+    st = solve_static(model, E, tip_load_N=(0.004, 0.0))
+    system = strip_system(model, E)
+    f = model.free_dofs
+    x = st.state.x[f]
+    d = system.dynamic
+    Km, _ = system.tangent(x)
+    v = modes.vectors[0][f][d] * 1e-2 + modes.vectors[1][f][d] * 3e-3     # a velocity, m/s
+    Km = Km.tocsr()
+    pdot = -spla.spsolve(Km[~d][:, ~d].tocsc(), Km[~d][:, d] @ v)        # constraint rate
+    rate = np.zeros(system.n)
+    rate[d], rate[~d] = v, pdot
+    eps = 1e-6
+    Sdot = (system.elastic_stress(x + eps * rate) - system.elastic_stress(x - eps * rate)) / (2 * eps)
+    stress_level = system.stress_force(x, tau * Sdot)[d]
+    operator = tau * (_MaterialRate(Km, d) @ v)
+    assert np.linalg.norm(stress_level - operator) < 1e-6 * np.linalg.norm(operator)
