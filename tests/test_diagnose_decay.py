@@ -109,3 +109,25 @@ def test_diagnose_prestress_record_block():
     T_b = d.before.summary["period_s"]
     d2 = diagnose_prestress(spec, 1.0e6, T_b, 0.01 * T_b)
     assert d2.effects == () and not d2.unexplained_structure
+
+
+@pytest.mark.slow
+def test_air_drag_through_a_rendered_decay_video(tmp_path):
+    """Render -> track the tip -> diagnose: drag named, naive zeta far off, refit near truth."""
+    from conftest import SPECIMENS
+    from matcal.cli import main
+    from matcal.specimen import load_specimen
+    from matcal.video.track import track_tip
+    spec_path = SPECIMENS / "moldstar30_decay95.toml"
+    p = tmp_path / "drag.mp4"
+    assert main(["synth", "decay", str(spec_path), "--E", "1e6", "--size", "640x360",
+                 "--duration", "6", "--fps", "60", "--release-mm", "11.5", "--zeta", str(ZETA),
+                 "--effect", "air_drag=0.004", "--out", str(p)]) == 0
+    df = track_tip(p, spec=load_specimen(spec_path))
+    d = diagnose_decay(df["t_s"].to_numpy(), df["x_mm"].to_numpy())
+    assert [e.name for e in d.effects] == ["air_drag"]
+    assert d.effects[0].value == pytest.approx(0.004, rel=0.15)
+    z_after = d.after.result.params["damping_ratio"]
+    assert abs(d.before.summary["damping_ratio"] / ZETA - 1) > 0.3
+    assert abs(z_after.value - ZETA) < 3 * z_after.stderr
+    assert abs(z_after.value / ZETA - 1) < 0.06
