@@ -129,6 +129,13 @@ def verification_section(spec):
         u = solve_static(m, 2 * mu * (1 + nu), gravity=2.0).tip_mm * 1e-3 - [0.35, 0.0]
         print(f"  Turek-Hron CSM1 {nx}x{ny}: ux = {u[0] * 1e3:.4f} mm ({100 * (u[0] / -7.187e-3 - 1):+.2f} %),"
               f" uy = {u[1] * 1e3:.3f} mm ({100 * (u[1] / -66.10e-3 - 1):+.2f} %)")
+    for nx, ny in ((35, 2), (70, 4)):
+        m = StripModel.from_dimensions(0.35, 0.02, nu=nu, density_kg_m3=1000.0, material="svk",
+                                       nx=nx, ny=ny,
+                                       clamp_edge=lambda Y: np.sqrt(r ** 2 - Y ** 2) - r)
+        u = solve_static(m, 2 * 2.0e6 * (1 + nu), gravity=2.0).tip_mm * 1e-3 - [0.35, 0.0]
+        print(f"  Turek-Hron CSM2 {nx}x{ny}: ux = {u[0] * 1e3:.4f} mm ({100 * (u[0] / -0.469e-3 - 1):+.2f} %),"
+              f" uy = {u[1] * 1e3:.3f} mm ({100 * (u[1] / -16.97e-3 - 1):+.2f} %)")
     m = StripModel.from_dimensions(0.35, 0.02, nu=nu, density_kg_m3=1000.0, material="svk",
                                    nx=140, ny=4)
     u = solve_static(m, 2 * mu * (1 + nu), gravity=2.0).tip_mm * 1e-3 - [0.35, 0.0]
@@ -256,6 +263,9 @@ def bench_decay_dt():
         zeta, wd = _fit_two_modes(dec.t_s, dec.tip_mm[:, 0], mo.omega[0], mo.omega[1])
         print(f"  dt = T1/{n:<3d}: damped period {2 * np.pi / wd:.5f} s, zeta {zeta:.6f} "
               f"({(zeta / zp - 1) * 100:+.2f} % vs prediction), CPU {cpu:.1f} s")
+    dec = simulate_decay(model, 1.0e6, None, release_mm=10.0, duration_s=2.0)
+    zeta, _ = _fit_two_modes(dec.t_s, dec.tip_mm[:, 0], mo.omega[0], mo.omega[1])
+    print(f"  numerical damping, no damping model, rho_inf = 0.9, dt = T1/60, 2 s: zeta {zeta:.1e}")
 
 
 def verify_modal_transient():
