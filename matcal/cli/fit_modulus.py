@@ -98,7 +98,7 @@ def fit_media(media, spec, *, n_frames=8, model="solid", diagnose=True, times=No
     cam, raw, frame0, kind = _measure(str(media), spec, n_frames, times)
     rel = cam.mm_per_px_std / cam.mm_per_px if cam.mm_per_px > 0 else 0.0
     ms = [Centerline(m.s_mm, m.centerline_mm, m.confidence,
-                     t_s=float(t) if kind == "video" and len(raw) > 1 else None,
+                     t_s=float(t) if kind in ("video", "sequence") and len(raw) > 1 else None,
                      scale_rel_std=float(rel)) for t, m in raw]
     _progress(f"fitting E to {len(ms)} centerline(s) ...")
     t1 = time.perf_counter()
