@@ -157,3 +157,21 @@ def test_alpha_beta_from_transient_truth():
     res = fit_material_damping(ans, specs, E, "rayleigh")
     assert res.value("alpha") == pytest.approx(0.3, rel=0.10)
     assert res.value("beta") == pytest.approx(0.002, rel=0.10)
+
+
+def test_input_uncertainty_budget(strips):
+    """E and thickness enter through the material share: beta ~ 1/s, s grows with E h^3."""
+    from matcal.fit.damping import propagate_inputs
+    spec, w, s = strips[0]
+    an = synthetic_decay(w, float(modal_damping_ratio(Rayleigh(0.0, 0.003), w, s)), seed=9)
+    res = fit_material_damping([an], [spec], E, "rayleigh")
+    out = propagate_inputs(res, [an], [spec], E, "rayleigh", E_std=0.05 * E)
+    b = out.budget["beta"]
+    assert set(b) == {"statistical", "E", "thickness"}
+    assert sum(t.share for t in b.values()) == pytest.approx(1.0)
+    assert out.stderr("beta") > res.stderr("beta")
+    # independent estimate of d(beta)/dE: beta = 2 zeta / (s(E) omega), s from two modal runs
+    s2 = float(modal_analysis(StripModel.from_specimen(spec), 1.05 * E, n_modes=1)
+               .material_share[0])
+    dbeta = abs(2 * an.damping_ratio / w * (1 / s2 - 1 / s))   # per 5 % of E
+    assert b["E"].stderr == pytest.approx(dbeta, rel=0.15)

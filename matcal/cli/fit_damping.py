@@ -91,18 +91,21 @@ def parse_band(text: str | None):
     return lo, hi
 
 
-def _modulus(args) -> float | None:
+def _modulus(args) -> tuple[float | None, float | None]:
+    """(E, stderr of E) in Pa from --E or --modulus (stderr None when unknown)."""
     if args.E is not None:
         if not (np.isfinite(args.E) and args.E > 0):
             raise InputError(f"--E must be > 0 Pa, got {args.E}")
-        return float(args.E)
+        return float(args.E), None
     if args.modulus is not None:
         from ..record import load_record
         rec = load_record(args.modulus)
         if "E" not in rec.get("parameters", {}):
             raise InputError(f"{args.modulus} holds no parameter E")
-        return float(rec["parameters"]["E"]["value"])
-    return None
+        p = rec["parameters"]["E"]
+        se = p.get("stderr")
+        return float(p["value"]), (float(se) if se is not None else None)
+    return None, None
 
 
 def _specimens(args):
@@ -151,7 +154,7 @@ def run(args) -> int:
     args.times = times                      # step durations, s (benchmarks read them)
     band = parse_band(args.band)
     specs = _specimens(args)
-    E = _modulus(args)
+    E, E_std = _modulus(args)
     if specs and E is None:
         _say("no --modulus/--E: measurement only (material damping needs the modulus)")
     out = Path(args.out)
@@ -177,7 +180,7 @@ def run(args) -> int:
         extras.append(extra)
     result, points, check = None, None, None
     if specs and E is not None:
-        result, points, check = _material(analyses, specs, E, args, times)
+        result, points, check = _material(analyses, specs, E, E_std, args, times)
     rec = _record(args, analyses, extras, specs, E, result, points, check)
     _say("writing the record and the report ...")
     from ..record import write_record
@@ -196,8 +199,9 @@ def run(args) -> int:
     return 0
 
 
-def _material(analyses, specs, E, args, times):
-    from ..fit.damping import damping_model, fit_material_damping, modal_points, verify_transient
+def _material(analyses, specs, E, E_std, args, times):
+    from ..fit.damping import (damping_model, fit_material_damping, modal_points,
+                               propagate_inputs, verify_transient)
 
     t0 = time.perf_counter()
     _say(f"modal analysis of {len(set(s.geometry.free_length_mm for s in specs))} strip "
@@ -207,6 +211,9 @@ def _material(analyses, specs, E, args, times):
     t0 = time.perf_counter()
     result = fit_material_damping(analyses, specs, E, args.model, points=points)
     times["optimisation"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    result = propagate_inputs(result, analyses, specs, E, args.model, E_std=E_std)
+    times["fe_modal"] += time.perf_counter() - t0
     check = None
     if args.verify_cycles > 0:
         t0 = time.perf_counter()

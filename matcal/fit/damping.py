@@ -42,8 +42,8 @@ from .result import FitResult, Parameter, least_squares_fit
 from .trace import DecayAnalysis, analyse_trace
 
 __all__ = ["ModalPoint", "TransientCheck", "DAMPING_MODELS", "modal_points",
-           "fit_material_damping", "damping_model", "predicted_zeta", "verify_transient",
-           "analyse_trace"]
+           "fit_material_damping", "propagate_inputs", "damping_model", "predicted_zeta",
+           "verify_transient", "analyse_trace"]
 
 log = logging.getLogger(__name__)
 
@@ -270,6 +270,54 @@ def _fit_maxwell(pts, z, sz, one_freq, E):
                      f"tau_1 fixed at 1/omega = {tau0:.4g} s (the loss peak); tau_1 is not "
                      "measured")
     return res, extra
+
+
+def propagate_inputs(result: FitResult, analyses, specimens, E: float, model: str = "rayleigh",
+                     *, E_std: float | None = None, thickness: bool = True,
+                     single: str = "beta") -> FitResult:
+    """Add the modulus and thickness uncertainties to a damping fit's budget.
+
+    E and the strip thickness enter only through the modal material share s
+    (omega is measured). Each sensitivity d(param)/d(input) is a one-sided
+    finite difference: the modal analysis is redone with E + 1 % (or every
+    specimen's thickness + its ``thickness_tol_mm``, the same strip measured
+    once: fully correlated) and the damping refitted.
+
+    Parameters
+    ----------
+    result : FitResult from :func:`fit_material_damping` (same model/single)
+    E_std : float, Pa, optional
+        One-sigma uncertainty of E (e.g. the modulus record's stderr).
+    thickness : bool
+        Propagate ``geometry.thickness_tol_mm`` (1 sigma) when it is > 0.
+
+    Returns
+    -------
+    FitResult with budget terms ``"E"`` (Pa) and ``"thickness"`` (mm).
+    """
+    pairs = _pair(analyses, specimens)
+    ans = [a for a, _ in pairs]
+    specs = [s for _, s in pairs]
+    v0 = result.values
+
+    def refit(specs_, E_):
+        pts = modal_points(ans, specs_, E_)
+        return fit_material_damping(ans, specs_, E_, model, points=pts, single=single).values
+
+    out = result
+    if E_std is not None and E_std > 0:
+        h = 0.01 * E
+        v1 = refit(specs, E + h)
+        out = out.with_input_uncertainty("E", {n: (v1[n] - v0[n]) / h for n in result.names},
+                                         float(E_std), "Pa")
+    tol = max(s.geometry.thickness_tol_mm for s in specs)
+    if thickness and tol > 0:
+        moved = [s.replace(geometry={"thickness_mm": s.geometry.thickness_mm
+                                     + s.geometry.thickness_tol_mm}) for s in specs]
+        v1 = refit(moved, E)
+        out = out.with_input_uncertainty("thickness", {n: (v1[n] - v0[n]) / tol
+                                                       for n in result.names}, tol, "mm")
+    return out
 
 
 # ------------------------------------------------------------- verification
