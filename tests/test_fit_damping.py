@@ -175,3 +175,27 @@ def test_input_uncertainty_budget(strips):
                .material_share[0])
     dbeta = abs(2 * an.damping_ratio / w * (1 / s2 - 1 / s))   # per 5 % of E
     assert b["E"].stderr == pytest.approx(dbeta, rel=0.15)
+
+
+def test_alpha_beta_ci95_coverage_over_seeds(strips):
+    """Over 20 noise seeds the 95 % intervals of alpha and beta cover the truth >= 90 %."""
+    import dataclasses
+    truth = Rayleigh(0.2, 0.002)
+    base = modal_points([synthetic_decay(w, 0.01, seed=0) for _, w, _ in strips],
+                        [sp for sp, _, _ in strips], E)
+    hits = {"alpha": 0, "beta": 0}
+    n = 20
+    for seed in range(n):
+        pts, ans = [], []
+        for k, ((spec, w, s), p0) in enumerate(zip(strips, base)):
+            an = synthetic_decay(w, float(modal_damping_ratio(truth, w, s)), seed=1000 + 7 * seed + k,
+                                 noise=0.1)
+            ans.append(an)
+            pts.append(dataclasses.replace(p0, zeta=an.damping_ratio,
+                                           zeta_stderr=an.damping_ratio_stderr,
+                                           omega_rad_s=an.omega_rad_s))
+        res = fit_material_damping(ans, [sp for sp, _, _ in strips], E, points=pts)
+        for name, val in (("alpha", 0.2), ("beta", 0.002)):
+            lo, hi = res.params[name].ci95
+            hits[name] += lo <= val <= hi
+    assert hits["alpha"] >= 0.9 * n and hits["beta"] >= 0.9 * n, hits
