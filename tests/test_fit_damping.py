@@ -199,3 +199,23 @@ def test_alpha_beta_ci95_coverage_over_seeds(strips):
             lo, hi = res.params[name].ci95
             hits[name] += lo <= val <= hi
     assert hits["alpha"] >= 0.9 * n and hits["beta"] >= 0.9 * n, hits
+
+
+def test_plan_rayleigh_matches_fit_and_prefers_separated_lengths(strips):
+    from matcal.fit.damping import plan_rayleigh
+    spec = strips[0][0]
+    close = plan_rayleigh(spec, E, [95.0, 90.0], zeta=0.01, zeta_rel_std=0.01)
+    far = plan_rayleigh(spec, E, [95.0, 75.0], zeta=0.01, zeta_rel_std=0.01)
+    assert far["identifiable"] and close["identifiable"]
+    assert far["beta_stderr"] < close["beta_stderr"] and far["alpha_stderr"] < close["alpha_stderr"]
+    one = plan_rayleigh(spec, E, [95.0], zeta=0.01)
+    assert not one["identifiable"] and one["beta_only_stderr"] > 0
+    # the prediction equals the stderr of an actual fit with the same zeta stderrs
+    import dataclasses
+    pts = modal_points([synthetic_decay(w, 0.01, seed=0) for _, w, _ in strips],
+                       [sp for sp, _, _ in strips], E)
+    pts = [dataclasses.replace(p, zeta=0.01, zeta_stderr=1e-4, omega_rad_s=p.model_omega_rad_s)
+           for p in pts]
+    res = fit_material_damping([None, None], None, E, points=pts)
+    assert res.stderr("beta") == pytest.approx(far["beta_stderr"], rel=1e-3)
+    assert res.stderr("alpha") == pytest.approx(far["alpha_stderr"], rel=1e-3)

@@ -42,7 +42,8 @@ from .result import FitResult, Parameter, least_squares_fit
 from .trace import DecayAnalysis, analyse_trace
 
 __all__ = ["ModalPoint", "TransientCheck", "DAMPING_MODELS", "modal_points",
-           "fit_material_damping", "propagate_inputs", "damping_model", "predicted_zeta",
+           "fit_material_damping", "propagate_inputs", "plan_rayleigh", "damping_model",
+           "predicted_zeta",
            "verify_transient", "analyse_trace"]
 
 log = logging.getLogger(__name__)
@@ -317,6 +318,52 @@ def propagate_inputs(result: FitResult, analyses, specimens, E: float, model: st
         v1 = refit(moved, E)
         out = out.with_input_uncertainty("thickness", {n: (v1[n] - v0[n]) / tol
                                                        for n in result.names}, tol, "mm")
+    return out
+
+
+def plan_rayleigh(specimen, E: float, free_lengths_mm: Sequence[float], zeta: float = 0.01,
+                  zeta_rel_std: float = 0.01) -> dict:
+    """Expected Rayleigh alpha/beta uncertainty for decays at several free lengths.
+
+    Linear prediction: each decay measures zeta with relative stderr
+    ``zeta_rel_std`` at its prestressed modal (omega, s) for E; the
+    covariance of (alpha, beta) is ``(A^T A)^-1`` with rows
+    ``[1/(2 omega), s omega / 2] / sigma_zeta``.
+
+    Returns
+    -------
+    dict
+        ``alpha_stderr`` (1/s), ``beta_stderr`` (s), ``correlation``,
+        ``omega_rad_s`` and ``material_share`` per length; with one distinct
+        length ``identifiable`` is False (one parameter only) and the one-
+        parameter stderrs ``alpha_only_stderr`` / ``beta_only_stderr`` are given.
+    """
+    from ..solid import StripModel, modal_analysis
+
+    w, sh = [], []
+    for L in free_lengths_mm:
+        g = specimen.geometry
+        if not 0 < L < g.length_mm:
+            raise InputError(f"free length {L} mm must be between 0 and length_mm {g.length_mm}")
+        sp = specimen.replace(geometry={"clamp_mm": g.length_mm - float(L)})
+        mr = modal_analysis(StripModel.from_specimen(sp), E, n_modes=1)
+        w.append(float(mr.omega[0]))
+        sh.append(float(mr.material_share[0]))
+    w, sh = np.array(w), np.array(sh)
+    A = np.column_stack([1 / (2 * w), sh * w / 2]) / (zeta_rel_std * zeta)
+    out = {"free_lengths_mm": [float(L) for L in free_lengths_mm],
+           "omega_rad_s": w.tolist(), "material_share": sh.tolist(),
+           "alpha_only_stderr": float(1 / np.linalg.norm(A[:, 0])),
+           "beta_only_stderr": float(1 / np.linalg.norm(A[:, 1]))}
+    distinct = len(w) >= 2 and w.max() / w.min() - 1 >= SAME_FREQUENCY
+    out["identifiable"] = bool(distinct)
+    if distinct:
+        cov = np.linalg.inv(A.T @ A)
+        se = np.sqrt(np.diag(cov))
+        out.update(alpha_stderr=float(se[0]), beta_stderr=float(se[1]),
+                   correlation=float(cov[0, 1] / (se[0] * se[1])))
+    else:
+        out.update(alpha_stderr=None, beta_stderr=None, correlation=None)
     return out
 
 
