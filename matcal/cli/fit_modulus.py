@@ -144,7 +144,9 @@ def run(args) -> int:
         effects = [e.name for e in diag.effects] if diag is not None else []
         fit_block = {"residual_rms_mm": res.rms, "n_points": final.n_points,
                      "n_frames": len(raw), "forward_model": prob.forward.name,
-                     "warnings": [str(w) for w in res.warnings]}
+                     "warnings": [str(w) for w in res.warnings
+                                  if not str(w).startswith("offset_")]}  # relative stderr of a
+        #   nuisance whose value is ~0 says nothing; its absolute stderr is in parameters
         if floor is not None:
             fit_block["noise_mm"] = floor
         rec = build_record(
