@@ -341,7 +341,8 @@ def test_kelvin_voigt_operator_is_the_stress_rate_form(strip95):
     """tau S v == int tau dS_e/dt : delta E dV on the strip (S_e rate by central differences)."""
     import scipy.sparse.linalg as spla
     from matcal.solid import solve_static
-    from matcal.solid.transient import _MaterialRate, strip_system
+    from matcal.solid.damping import MaterialRate
+    from matcal.solid.transient import strip_system
     model, modes = strip95
     E, tau = 1.0e6, 0.0064
     st = solve_static(model, E, tip_load_N=(0.004, 0.0))
@@ -358,5 +359,5 @@ def test_kelvin_voigt_operator_is_the_stress_rate_form(strip95):
     eps = 1e-6
     Sdot = (system.elastic_stress(x + eps * rate) - system.elastic_stress(x - eps * rate)) / (2 * eps)
     stress_level = system.stress_force(x, tau * Sdot)[d]
-    operator = tau * (_MaterialRate(Km, d) @ v)
+    operator = tau * (MaterialRate(Km, d) @ v)
     assert np.linalg.norm(stress_level - operator) < 1e-6 * np.linalg.norm(operator)

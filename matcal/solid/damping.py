@@ -39,11 +39,13 @@ from dataclasses import dataclass
 from typing import Union
 
 import numpy as np
+import scipy.sparse.linalg as spla
 
 from ..errors import InputError
 
 __all__ = ["Rayleigh", "KelvinVoigt", "Maxwell", "DampingModel", "parse_maxwell",
-           "complex_modulus_ratio", "complex_modal_frequency", "modal_damping_ratio"]
+           "complex_modulus_ratio", "complex_modal_frequency", "modal_damping_ratio",
+           "MaterialRate", "ViscousOperators", "MaxwellBranches"]
 
 
 @dataclass(frozen=True)
@@ -197,3 +199,92 @@ def modal_damping_ratio(damping: DampingModel, omega, material_share=1.0) -> np.
         return damping.alpha / (2 * w) + damping.beta * s * w / 2
     lam = complex_modal_frequency(damping, w, s)
     return lam.imag / np.abs(lam)
+
+
+# ---------------------------------------------------------------- operators for the integrator
+class MaterialRate:
+    """Pressure-condensed material tangent ``S = K_dd - K_da K_aa^-1 K_ad`` (operator).
+
+    ``S @ v`` is the rate of the material internal force for a displacement
+    rate ``v`` with the pressure following the constraint, so
+    ``phi_d^T S phi_d = phi^T K_mat phi`` for a mode phi: damping built on S
+    is the damping the modal ``material_share`` predicts. ``S.sparse`` is its
+    displacement block K_dd, used only in the (modified-Newton) Jacobian.
+    """
+
+    def __init__(self, Kmat, d):
+        Kmat = Kmat.tocsr()
+        a = ~d
+        self.sparse = Kmat[d][:, d]
+        self._lu = None
+        if a.any():
+            self.da, self.ad, self.aa = Kmat[d][:, a], Kmat[a][:, d], Kmat[a][:, a]
+            self._lu = spla.splu(self.aa.tocsc())
+
+    def __matmul__(self, v):
+        out = self.sparse @ v
+        if self._lu is not None:
+            out = out - self.da @ self._lu.solve(self.ad @ v)
+        return out
+
+
+@dataclass
+class ViscousOperators:
+    """Per-step viscous operators of a damping model on the dynamic block."""
+
+    model: object
+    branches: object = None     # MaxwellBranches for Maxwell
+
+    def operators(self, Mdd, S):
+        """``(viscous, a, b)``: viscous(v) force = a M v + b S v."""
+        m = self.model
+        if isinstance(m, Rayleigh):
+            return (lambda v: m.alpha * (Mdd @ v) + m.beta * (S @ v)), m.alpha, m.beta
+        if isinstance(m, KelvinVoigt):
+            return (lambda v: m.tau * (S @ v)), 0.0, m.tau
+        if m is None or isinstance(m, Maxwell):
+            return None, 0.0, 0.0
+        raise InputError(f"unknown damping model {m!r}")
+
+
+class MaxwellBranches:
+    """Generalized-Maxwell branch stresses Q_i, kept at the balance points.
+
+    ``dQ_i/dt + Q_i/tau_i = g_i dS_0/dt`` is integrated exactly for a linear
+    S_0 between consecutive balance points ``t_{n+1-alpha_f}`` (Simo's
+    recursive update ``Q+ = e Q + g (1 - e) tau/h (S_0+ - S_0)``, e = exp(-h/tau)).
+    Stress level (Q at quadrature points, force ``int Q : delta E``) when
+    the system provides ``elastic_stress``/``stress_force``; otherwise force
+    level with ``S @ du`` (the condensed material tangent).
+    """
+
+    def __init__(self, system, maxwell, x0, d):
+        self.system, self.br, self.d = system, maxwell.branches, d
+        self.stress_level = system.elastic_stress is not None
+        self.x_prev = np.array(x0, float)
+        self.s_prev = system.elastic_stress(x0) if self.stress_level else None
+        zero = np.zeros_like(self.s_prev) if self.stress_level else np.zeros(int(d.sum()))
+        self.Q = [zero.copy() for _ in self.br]
+        self.first = True
+
+    def coefficients(self, dt, af):
+        h = (1 - af) * dt if self.first else dt
+        out = []
+        for g, tau in self.br:
+            e = np.exp(-h / tau)
+            out.append((e, g * (1 - e) * tau / h))
+        return out
+
+    def force(self, xf, S, coef):
+        """Branch force on the dynamic dofs at balance state ``xf``; (force, pending)."""
+        if self.stress_level:
+            s0 = self.system.elastic_stress(xf)
+            Qn = [e * Q + h * (s0 - self.s_prev) for Q, (e, h) in zip(self.Q, coef)]
+            return self.system.stress_force(xf, sum(Qn))[self.d], (xf, Qn, s0)
+        du = S @ (xf[self.d] - self.x_prev[self.d])
+        Qn = [e * Q + h * du for Q, (e, h) in zip(self.Q, coef)]
+        return sum(Qn), (xf, Qn, None)
+
+    def accept(self, pending):
+        self.x_prev, self.Q, self.s_prev = pending[0].copy(), pending[1], pending[2]
+        self.first = False

@@ -94,7 +94,11 @@ def eigenmodes(K_mat, K_geo, M, dynamic, n_modes: int = 3, sigma: float = 0.0):
     K = (K_mat + K_geo).tocsc()
     M = M.tocsc()
     Mdd = M[d][:, d].tocsr()
-    lu = spla.splu((K - sigma * M).tocsc())
+    try:
+        lu = spla.splu((K - sigma * M).tocsc())
+    except RuntimeError:
+        raise ConvergenceError("modal: the tangent stiffness is singular (unconstrained "
+                               "or critically loaded strip)") from None
     n = K.shape[0]
 
     def solve_full(y):
