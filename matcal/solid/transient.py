@@ -6,7 +6,7 @@ The integrator works on a small abstract *mechanical system* (see
 tangent split into a material and a geometric part. The equation of motion
 on the dynamic (displacement) dofs d, with the pressure dofs a algebraic::
 
-    M a + C v + sum_i q_i + r_d(x) = f_d(t),      r_a(x) = 0
+    M a + C v + f_branches + r_d(x) = f_d(t),      r_a(x) = 0
 
 is discretised with the Chung-Hulbert generalized-alpha method
 (``rho_inf = 1``: no numerical dissipation, the second-order midpoint rule;
@@ -24,17 +24,19 @@ predicted state ``x_{n+1-alpha_f}`` (constant-velocity predictor):
 * Kelvin-Voigt: ``C = tau S`` (equal to the stress-level viscous term
   ``int tau dS_e/dt : delta E`` of the elastic stress with the pressure
   following the constraint, with the tangent frozen over the step);
-* Maxwell: one internal force vector per branch, ``dq_i/dt + q_i/tau_i =
-  g_i K_mat v``, integrated exactly for a constant rate over the step
-  (Simo's recursive update) — the force-level form of
-  ``dQ_i/dt + Q_i/tau_i = g_i dS_0/dt``.
+* Maxwell: branch stresses ``dQ_i/dt + Q_i/tau_i = g_i dS_0/dt`` at the
+  quadrature points (force ``int Q : delta E``), kept at the balance points
+  and advanced with Simo's exact update for a linear S_0 between them
+  (:class:`~matcal.solid.damping.MaxwellBranches`); systems without
+  quadrature stresses use the force-level form with ``S du``.
 
 Newton: the Jacobian is built once per step at the predicted state (which
 also gives the damping operators) and reused over the iterations (only the
 cheap residual is re-assembled); it is rebuilt at the current iterate only
 when the contraction is slow. The viscous pressure rate is condensed
-exactly in the Jacobian (see ``_step``), so linear problems converge in one
-iteration.
+exactly in the Jacobian (auxiliary block, see ``_step``), so linear problems
+converge in one iteration; a trial state that inverts an element halves the
+Newton update.
 """
 from __future__ import annotations
 
@@ -243,7 +245,7 @@ def _step(system, x, v, a, dt, t_f, load, dmp, M, Mdd, d, alg, coeffs, tol, max_
     def factor(Km, Kg):
         """Solver for the step Jacobian (exact for the frozen damping operators).
 
-            The condensed material tangent S = K_dd - K_da K_aa^-1 K_ad of the
+        The condensed material tangent S = K_dd - K_da K_aa^-1 K_ad of the
         viscous and branch terms (weight c_S) is kept sparse with an
         auxiliary pressure-rate block psi: u-rows get ``K_da psi``, extra
         rows ``c_S K_ad du + K_aa psi = 0``; psi is discarded.
