@@ -178,16 +178,28 @@ def test_mixed_formulation_does_not_lock_displacement_formulation_does():
     assert ratio_4999 < 0.9 and ratio_4999 < ratio_49
 
 
-def test_turek_hron_csm1():
+@pytest.mark.parametrize("mu, ux_ref, uy_ref", [(0.5e6, -7.187e-3, -66.10e-3),    # CSM1
+                                                  (2.0e6, -0.469e-3, -16.97e-3)])   # CSM2
+def test_turek_hron_csm(mu, ux_ref, uy_ref):
     # flag 0.35 x 0.02 m attached to the cylinder (r = 0.05): the root follows the arc
-    r, mu, nu = 0.05, 0.5e6, 0.4
+    r, nu = 0.05, 0.4
     model = StripModel.from_dimensions(
         0.35, 0.02, nu=nu, density_kg_m3=1000.0, material="svk", nx=35, ny=2,
         clamp_edge=lambda Y: np.sqrt(r ** 2 - Y ** 2) - r)
     st = solve_static(model, 2 * mu * (1 + nu), gravity=2.0)
     ux, uy = st.tip_mm * 1e-3 - [0.35, 0.0]
-    assert abs(ux / -7.187e-3 - 1) < 1e-2
-    assert abs(uy / -66.10e-3 - 1) < 1e-2
+    assert abs(ux / ux_ref - 1) < 1e-2
+    assert abs(uy / uy_ref - 1) < 1e-2
+
+
+def test_moldstar_default_mesh_within_0p1_percent_of_fine_mesh():
+    spec = make_specimen("sag")
+    fine = solve_static(StripModel.from_specimen(spec, element_size_mm=0.525, ny=4), 1.0e6)
+    default = solve_static(StripModel.from_specimen(spec), 1.0e6)
+    assert np.linalg.norm(default.tip_mm - fine.tip_mm) < 1e-3 * 88.3
+    # and the curve, not only the tip
+    cl = StripModel.from_specimen(spec).centerline_mm(default.state, fine.s_mm)
+    assert np.abs(cl - fine.centerline_mm).max() < 1e-3 * 88.3
 
 
 def _timoshenko_cantilever(P, L, D, E, nu):
