@@ -31,7 +31,6 @@ with the measured trace (damping ratio, period, aligned trace RMS).
 from __future__ import annotations
 
 import logging
-import math
 from dataclasses import dataclass
 from typing import Sequence
 
