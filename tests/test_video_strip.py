@@ -115,3 +115,22 @@ def test_no_strip(tmp_path):
     img = cv2.imread(str(out))
     with pytest.raises(MeasurementError, match="strip"):
         measure_strip(img, calibrate_grid(img), spec)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [11, 12, 13])
+@pytest.mark.parametrize("noise", [1.5, 5.0])
+@pytest.mark.parametrize("fname, bound", [("moldstar30_sag.toml", 0.05), ("ecoflex30_sag.toml", 0.10)])
+def test_centerline_over_seeds_and_noise(tmp_path, seed, noise, fname, bound):
+    spec = load_specimen(SPECIMENS / fname)
+    rng = np.random.default_rng(seed)
+    cam = default_camera(spec, width_px=1280, height_px=720,
+                         tilt_x_deg=float(rng.uniform(-8, 8)), tilt_y_deg=float(rng.uniform(-8, 8)),
+                         roll_deg=float(rng.uniform(-3, 3)), k1=float(rng.uniform(-0.3, 0.3)))
+    out = tmp_path / "s.png"
+    truth = render_sag(spec, _sag_shape(spec, float(rng.uniform(50, 85))), out, camera=cam,
+                       options=RenderOptions(read_noise=noise), seed=seed)
+    img = cv2.imread(str(out))
+    m = measure_strip(img, calibrate_grid(img), spec)
+    d = _normal_distance(m.centerline_mm, truth.centerlines_mm[0])
+    assert np.sqrt(np.mean(d ** 2)) <= bound

@@ -100,3 +100,16 @@ def test_bad_media(tmp_path):
         track_tip(tmp_path / "none.mp4", spec=make_specimen("decay"))
     with pytest.raises(InputError):
         track_tip(tmp_path / "none.mp4")
+
+
+@pytest.mark.slow
+def test_lossy_video_tip_noise(tmp_path):
+    """MPEG-4 (mp4v) compression: the tip trace stays within 0.05 mm RMS at 1280x720."""
+    spec = make_specimen("decay")
+    t = np.arange(0, 1.05, 1 / 1200)
+    out = tmp_path / "decay.mp4"
+    cam = default_camera(spec, width_px=1280, height_px=720)
+    truth = render_decay(spec, t, _swing_shapes(spec, t), out, fps=FPS, camera=cam, seed=4)
+    df = track_tip(out, spec=spec)
+    ex = df.x_mm.to_numpy() - truth.tip_mm[:, 0]
+    assert np.std(ex) <= 0.05 and abs(np.mean(ex)) < 0.05

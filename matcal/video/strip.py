@@ -343,10 +343,12 @@ def _march(E, start, t0, w_exp, step_px, look, max_len_px, max_miss: int = 3):
         if not (margin < p[0] < w - 1 - margin and margin < p[1] < h - 1 - margin):
             raise MeasurementError("strip leaves the frame before its tip")
         st = _measure_at(E, p, t, w_exp, look)
-        con_ref = np.median([s.contrast for s in out[-10:]])
+        con_ref = np.median([s.contrast for s in out])
         wid_ref = np.median([s.width for s in out[-10:]])
-        good = (st is not None and st.contrast > 0.4 * con_ref
-                and 0.7 < st.width / wid_ref < 1.35)
+        nrm = np.array([-t[1], t[0]])
+        good = (st is not None and st.contrast > 0.5 * con_ref
+                and 0.7 < st.width / wid_ref < 1.35
+                and abs((st.c - p) @ nrm) < 0.3 * wid_ref)     # no sideways jump
         if not good:
             misses += 1
             if misses >= max_miss:
@@ -444,7 +446,7 @@ def measure_strip(image, camera, spec, step_mm: float = 0.5, look: str | None = 
     start, t0 = _start_point(E, clamp, w_exp)
     lk = look or _detect_look(E, start, t0, w_exp)
     stations = _march(E, start, t0, w_exp, step_mm / mmpp,
-                      lk, 1.3 * spec.geometry.free_length_mm / mmpp)
+                      lk, 1.1 * spec.geometry.free_length_mm / mmpp)
     tip_px = _tip(E, stations[-1], w_exp, lk)
     while len(stations) > 2 and (stations[-1].c - tip_px) @ stations[-1].t > -0.25 * w_exp:
         stations.pop()                    # stations on the end face itself or beyond the tip
