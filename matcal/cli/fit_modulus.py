@@ -23,6 +23,9 @@ log = logging.getLogger(__name__)
 #: the smallest noise floor the diagnosis believes: systematic sub-pixel edge error
 #: of compressed video (0.1 px); residual structure below it is not reported.
 RESOLUTION_PX = 0.1
+#: accuracy of the strip's ends along the strip (tip face, clamp edge), px: an order worse
+#: than its edges across the strip; weights the tangential end terms of the fit.
+END_PX = 1.0
 
 
 def register(sub) -> None:
@@ -102,7 +105,7 @@ def fit_media(media, spec, *, n_frames=8, model="solid", diagnose=True, times=No
                      scale_rel_std=float(rel)) for t, m in raw]
     _progress(f"fitting E to {len(ms)} centerline(s) ...")
     t1 = time.perf_counter()
-    prob = SagProblem(ms, spec, model=model)
+    prob = SagProblem(ms, spec, model=model, end_weight=RESOLUTION_PX / END_PX)
     plain = prob.fit()
     times["fit"] = time.perf_counter() - t1
     times["fit_solves"] = prob.nsolve
@@ -159,7 +162,7 @@ def run(args) -> int:
                          "damping_ratio": None, "scale_mm_per_px_std": cam.mm_per_px_std},
             diagnosis=diag, inputs=[media] if media.is_file() else [],
             command=" ".join(getattr(args, "argv", ["matcal", "fit-modulus", str(media)])),
-            series=sag_series(final, m0.centerline_mm,
+            series=sag_series(final, prob.meas[0].centerline_mm,
                               before=diag.before.state if diag is not None else None,
                               noise_mm=floor),
             extras={"camera": camera_block(cam, lab_to_paper=lab_to_paper),

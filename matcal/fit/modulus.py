@@ -90,6 +90,11 @@ def as_centerline(m, t_s=None) -> Centerline:
     conf = np.ones(len(xy)) if conf is None else np.broadcast_to(np.asarray(conf, float),
                                                                  (len(xy),)).copy()
     ok = np.all(np.isfinite(xy), axis=1) & np.isfinite(conf) & (conf > 0)
+    # a first point exactly at the origin is the lab frame's definition (the detected clamp
+    # edge), not a measurement of the strip: its error is what the offset nuisance absorbs
+    i0 = int(np.argmin(s))
+    if s[i0] == 0.0 and np.all(xy[i0] == 0.0):
+        ok[i0] = False
     if ok.sum() < 5:
         raise MeasurementError("fewer than 5 usable centerline points")
     rel = getattr(m, "scale_rel_std", None)
@@ -208,10 +213,16 @@ class SagFit:
 
 
 class SagProblem:
-    """Measured centerlines + specimen + forward model; ``fit(effects)`` refits."""
+    """Measured centerlines + specimen + forward model; ``fit(effects)`` refits.
+
+    ``end_weight`` scales the tangential end terms relative to the points
+    (1: the ends are located as well as the points across the strip; a video
+    locates the tip face ~10x worse than the edges, ``fit-modulus`` uses 0.1).
+    """
 
     def __init__(self, measurements, spec, *, model=None, nuisances=("offset",),
-                 weights="confidence", use_tip=True, density_rel_std=DENSITY_REL_STD):
+                 weights="confidence", use_tip=True, density_rel_std=DENSITY_REL_STD,
+                 end_weight=1.0):
         ms = measurements if isinstance(measurements, (list, tuple)) else [measurements]
         self.meas = [as_centerline(m) for m in ms]
         if spec.setup.test != "sag":
@@ -220,6 +231,7 @@ class SagProblem:
         self.forward = default_forward(spec, model)
         self.nuisances = tuple(nuisances)
         self.use_tip = bool(use_tip)
+        self.end_weight = float(end_weight)
         self.density_rel_std = float(density_rel_std)
         self.w = [np.sqrt(m.confidence) if weights == "confidence" else np.ones(len(m.s_mm))
                   for m in self.meas]
@@ -335,23 +347,9 @@ class SagProblem:
             Js.append(J)
             projs.append(pr)
             if self.use_tip:
-                for j, a, b in ((int(np.argmax(m.s_mm)), -1, -2), (int(np.argmin(m.s_mm)), 0, 1)):
-                    sg = 1.0 if a == -1 else -1.0
-                    chord = sg * (curve[a] - curve[b])
-                    ln = np.linalg.norm(chord)
-                    tan = chord / ln
-                    gap = m.centerline_mm[j] - curve[a]
-                    tips.append(w[j] * tan @ gap)
-                    row = []
-                    for n in names:
-                        if n not in d:
-                            row.append(0.0)
-                            continue
-                        dn = np.asarray(d[n])
-                        dchord = sg * (dn[a] - dn[b])
-                        dtan = (dchord - tan * (tan @ dchord)) / ln
-                        row.append(w[j] * (dtan @ gap - tan @ dn[a]))
-                    tipJ.append(row)
+                vals, rows, _ = _end_terms(m, w * self.end_weight, curve, d, names)
+                tips += vals
+                tipJ += rows
         r = np.concatenate(rs + [np.asarray(tips, float)])
         J = np.vstack(Js + ([np.asarray(tipJ, float)] if tips else []))
         return r, J, projs
@@ -440,15 +438,50 @@ class SagProblem:
                 cs = [c for c, _ in self.model_curves(x, names, with_jac=False)]
                 ends = []
                 for m, w, c in zip(self.meas, self.w, cs):
-                    for j, a, b in ((int(np.argmax(m.s_mm)), -1, -2), (int(np.argmin(m.s_mm)), 0, 1)):
-                        tan = (c[a] - c[b]) * (1 if a == -1 else -1)
-                        ends.append(w[j] * tan @ m.centerline_mm[j] / np.linalg.norm(tan))
+                    _, _, dirs = _end_terms(m, w, c, {}, ())
+                    ends += [self.end_weight * w[j] * tan @ m.centerline_mm[j] for j, tan in dirs]
                 dr.append(np.array(ends))
             dr = np.concatenate(dr)
             sens = input_sensitivity(Jo, dr)
             res = res.with_input_uncertainty("scale", dict(zip(out_names, sens)), scale_std,
                                              "1 (relative)")
         return _identifiability_notes(res, self.spec)
+
+
+def _end_terms(m, w, curve, d, names):
+    """Tangential end residuals of one frame: (values, Jacobian rows, [(point index, tangent)]).
+
+    Tip: measured point of largest ``s_mm`` against the model tip. Root: the
+    measured point of smallest ``s_mm`` against the model point at that arc
+    length (chord length along the model polyline; the clamp edge itself when
+    the measurement starts there).
+    """
+    seg = np.linalg.norm(np.diff(curve, axis=0), axis=1)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    jt, jr = int(np.argmax(m.s_mm)), int(np.argmin(m.s_mm))
+    i = int(np.clip(np.searchsorted(cum, m.s_mm[jr], side="right") - 1, 0, len(seg) - 1))
+    f = float(np.clip((m.s_mm[jr] - cum[i]) / max(seg[i], 1e-300), 0.0, 1.0))
+    specs = ((jt, lambda q: q[-1], lambda q: q[-1] - q[-2]),
+             (jr, lambda q: (1 - f) * q[i] + f * q[i + 1], lambda q: q[i + 1] - q[i]))
+    vals, rows, dirs = [], [], []
+    for j, at, chord_of in specs:
+        chord = chord_of(curve)
+        ln = np.linalg.norm(chord)
+        tan = chord / ln
+        gap = m.centerline_mm[j] - at(curve)
+        vals.append(w[j] * tan @ gap)
+        row = []
+        for n in names:
+            if n not in d:
+                row.append(0.0)
+                continue
+            dn = np.asarray(d[n])
+            dch = chord_of(dn)
+            dtan = (dch - tan * (tan @ dch)) / ln
+            row.append(w[j] * (dtan @ gap - tan @ at(dn)))
+        rows.append(row)
+        dirs.append((j, tan))
+    return vals, rows, dirs
 
 
 def _correlation_inflation(r, meas) -> float:
