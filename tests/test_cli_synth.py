@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from matcal.cli import main
-from tests.conftest import SPECIMENS
+from conftest import SPECIMENS
 
 SAG = str(SPECIMENS / "moldstar30_sag.toml")
 DECAY = str(SPECIMENS / "moldstar30_decay95.toml")

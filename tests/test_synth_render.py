@@ -15,7 +15,7 @@ import pytest
 from matcal.errors import InputError
 from matcal.synth import RenderOptions, SynthCamera, load_truth, render_decay, render_sag
 from matcal.synth.render import default_camera, render_paper
-from tests.conftest import make_specimen
+from conftest import make_specimen
 
 CAMERAS = {
     "straight": dict(),
