@@ -118,7 +118,7 @@ def test_modal_superposition_tracks_the_full_transient():
     from matcal.solid import Rayleigh, StripModel, simulate_decay
     from matcal.specimen import load_specimen
     from matcal.synth.motion import decay_from_solid
-    from tests.conftest import SPECIMENS
+    from conftest import SPECIMENS
 
     spec = load_specimen(SPECIMENS / "moldstar30_decay95.toml")
     full = simulate_decay(StripModel.from_specimen(spec), 1e6, damping=Rayleigh(0.4, 0.0),
