@@ -184,6 +184,13 @@ def verification_section(spec):
         err = st.tip_mm * 1e-3 / L - sol.sol(1.0)[2:]
         print(f"  elastica kappa={kappa}, kappa0 L={curl}, tilt={tilt} rad: tip error "
               f"({100 * err[0]:+.3f}, {100 * err[1]:+.3f}) % of L")
+    model = StripModel.from_specimen(spec)
+    st = solve_static(model, E_THESIS)
+    hi = solve_static(model, E_THESIS * 1.001, warm=st)
+    lo = solve_static(model, E_THESIS * 0.999, warm=st)
+    fd = (hi.tip_mm - lo.tip_mm) / (0.002 * E_THESIS)
+    print(f"  dtip/dE vs central difference (dE = 0.1 %): relative error "
+          f"{np.linalg.norm(st.dtip_dE - fd) / np.linalg.norm(fd):.1e}")
     for plane in ("strain", "stress"):
         st = solve_static(StripModel.from_specimen(spec, plane=plane), E_THESIS)
         print(f"  Mold Star sag, plane {plane}, neo-Hookean: tip = "
