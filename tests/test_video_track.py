@@ -55,6 +55,8 @@ def test_trace_matches_truth(decay):
     assert abs(np.mean(ex)) < 0.05 and abs(np.mean(ey)) < 0.1
     # lab frame: hangs down from the clamp edge, y up
     assert df.y_mm.mean() == pytest.approx(-spec.geometry.free_length_mm, abs=0.5)
+    assert df.attrs["camera"]["mm_per_px"] == df.attrs["mm_per_px"] > 0
+    assert df.attrs["dropped_frames"] == [] and df.attrs["duplicated_frames"] == []
 
 
 def test_period_recovered(decay):

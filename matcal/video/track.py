@@ -263,7 +263,8 @@ def track_tip(media, camera=None, spec=None, stations_mm=None, progress=None,
         Columns ``t_s`` (s), ``x_mm``, ``y_mm`` (lab frame: origin at the clamp
         edge on the mid-line, y up; paper-plane scale), ``quality`` (0..1),
         then the station columns. ``df.attrs`` holds the camera summary and the
-        timing report (dropped / duplicated frames).
+        timing report (dropped / duplicated frames) and ``attrs["camera"]``
+        (:meth:`CameraModel.to_dict`).
 
     Raises
     ------
@@ -317,7 +318,7 @@ def _frame(rows, tracker, reader, camera, pd):
                      "fps": reader.fps, "timestamps": reader.report.source,
                      "dropped_frames": list(reader.report.dropped),
                      "duplicated_frames": list(reader.report.duplicated),
-                     "look": tracker.look})
+                     "look": tracker.look, "camera": camera.to_dict()})
     return df
 
 
