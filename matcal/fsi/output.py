@@ -83,7 +83,10 @@ def vorticity_png(path, fsi, geometry, title: str = "", vmax: float | None = Non
     if "solid" in mesh.subdomains:
         solid[mesh.subdomains["solid"]] = True
     L = geometry.free_length
-    vmax = vmax or 60.0
+    if vmax is None:  # robust colour range from the fluid cells in view
+        cx = f["x"][0][mesh.t].mean(axis=0)
+        view = (~solid) & (cx > -0.03) & (cx < L + 0.07)
+        vmax = max(float(np.percentile(np.abs(w[view]), 99.5)) if view.any() else 1.0, 1.0)
     fig, ax = plt.subplots(figsize=(8, 4.5), dpi=100)
     tri = Triangulation(f["x"][0] * 1e3, f["x"][1] * 1e3, mesh.t.T)
     wc = np.where(solid, np.nan, w)

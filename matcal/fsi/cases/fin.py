@@ -20,8 +20,7 @@ from __future__ import annotations
 
 import csv
 import logging
-import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -63,6 +62,7 @@ class FinSetup:
                             unresolved highest frequencies)
     frames_per_cycle : int  vorticity PNG / VTK output frequency
     guard : float           smallest admissible mesh Jacobian (the run stops below it)
+    rtol : float            Newton stops when max|dv| <= rtol max|v|
     """
 
     amplitude_deg: float = 10.0
@@ -73,6 +73,7 @@ class FinSetup:
     theta: float = 0.55
     frames_per_cycle: int = 25
     guard: float = 0.05
+    rtol: float = 1e-6
 
     def angle(self, t: float) -> tuple[float, float]:
         """Servo angle (rad) and angular velocity (rad/s) at time t."""
@@ -167,7 +168,7 @@ def build(solid: SolidProperties, resolution: str = "coarse", setup: FinSetup = 
 
     dt = setup.period_s / res["steps_per_cycle"]
     fsi = MonolithicFSI(tm, setup.fluid, solid, {"connector": rotate, "clamp": rotate, "walls": still},
-                        dt=dt, theta=setup.theta, vscale=1e-4, guard=setup.guard)
+                        dt=dt, theta=setup.theta, vscale=1e-4, guard=setup.guard, rtol=setup.rtol)
     return fsi, tm
 
 
