@@ -107,3 +107,15 @@ def test_nonconvergence_is_one_line(tmp_path, capsys):
     err = capsys.readouterr().err
     assert rc != 0 and len(err.strip().splitlines()) == 1 and "converge" in err
     assert not out.exists()
+
+
+@pytest.mark.parametrize("extra", [["--damping", "none"], ["--tau", "0.0064"],
+                                   ["--maxwell", "0.5:0.01", "0.2:0.1"],
+                                   ["--damping", "rayleigh", "--beta", "0.001", "--rho-inf", "1"]],
+                         ids=["none", "kelvin-voigt", "maxwell", "rayleigh-rho1"])
+def test_decay_damping_models(tmp_path, extra):
+    out = tmp_path / "tip.csv"
+    assert main(["simulate", "decay", DECAY, "--E", "1e6", "--duration", "0.03", "--dt", "0.01",
+                 "--material", "svk", *extra, "--csv", str(out)]) == 0
+    rows = np.loadtxt(out, delimiter=",", skiprows=1)
+    assert rows.shape == (4, 3) and rows[0, 1] == pytest.approx(10.0, abs=1e-3)
