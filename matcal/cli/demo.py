@@ -46,7 +46,8 @@ def _steps(data: Path, out: Path, force: bool) -> list[tuple[str, list[str]]]:
           "--out", str(out / "moldstar30-modulus"), *f]),
         ("damping from two decay videos (95 mm and 85 mm free length)",
          ["fit-damping", str(data / "moldstar30_decay95.mp4"), str(data / "moldstar30_decay85.mp4"),
-          "--specimen", str(spec / "moldstar30_decay95.toml"), str(spec / "moldstar30_decay85.toml"),
+          "--specimen", str(spec / "moldstar30_decay95.toml"),
+          "--specimen", str(spec / "moldstar30_decay85.toml"),
           "--modulus", str(out / "moldstar30-modulus" / "calibration.json"),
           "--model", "rayleigh", "--out", str(out / "moldstar30-damping"), *f]),
     ]
