@@ -257,3 +257,32 @@ def test_thickness_invariance_in_the_solid(spec):
     c = solve_static(StripModel.from_specimen(spec), 1.01e6)
     rms = lambda p, q: float(np.sqrt(np.mean(project_to_curve(p, q).distance ** 2)))  # noqa
     assert rms(b.centerline_mm, a.centerline_mm) < 0.1 * rms(c.centerline_mm, a.centerline_mm)
+
+
+def test_origin_point_is_not_a_measurement(spec):
+    """A first point exactly at (0, 0) defines the frame: it is dropped, and a clamp-edge
+    error (all points shifted) goes into the offset, not into E."""
+    from matcal.fit.modulus import as_centerline
+    s, xy = truth_sag(spec, 1.0e6)
+    m = measure(s, xy, every=2, offset=(0.4, -0.3))
+    xy2 = m.centerline_mm.copy()
+    xy2[0] = 0.0                                 # the frame origin, as the video reports it
+    c = as_centerline(Meas(m.s_mm, xy2, m.confidence))
+    assert len(c.s_mm) == len(m.s_mm) - 1
+    res = fit_modulus(c, spec, model="rod")
+    assert res.value("E") == pytest.approx(1.0e6, rel=0.002)
+    assert res.value("offset_x_mm") == pytest.approx(0.4, abs=0.02)
+    assert res.value("offset_y_mm") == pytest.approx(-0.3, abs=0.02)
+
+
+def test_end_weight_scales_only_the_end_terms(spec):
+    s, xy = truth_sag(spec, 1.0e6)
+    m = measure(s, xy, noise=0.05, seed=8, every=4)
+    a = SagProblem(m, spec, model="rod")
+    b = SagProblem(m, spec, model="rod", end_weight=0.1)
+    names, x0, _, _ = a.layout(())
+    x0[0] = math.log(0.95e6)
+    ra, rb = a.residual_jacobian(x0, names)[0], b.residual_jacobian(x0, names)[0]
+    n = len(m.s_mm)
+    assert np.allclose(ra[:n], rb[:n])
+    assert np.allclose(0.1 * ra[n:], rb[n:])
