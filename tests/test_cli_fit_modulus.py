@@ -110,3 +110,12 @@ def test_creep_video_frames_jointly(tmp_path):
     E_naive = rec["diagnosis"]["before"]["parameters"]["E"]
     assert E_naive < 0.99e6
     assert abs(rec["parameters"]["E"]["value"] / 1e6 - 1) < abs(E_naive / 1e6 - 1)
+
+
+def test_no_diagnose(clean_photo, tmp_path):
+    out = tmp_path / "nd"
+    assert main(["fit-modulus", str(clean_photo), "--specimen", str(SAG), "--out", str(out),
+                 "--no-diagnose"]) == 0
+    rec = json.loads((out / "calibration.json").read_text())
+    assert rec["diagnosis"] is None and rec["model"]["effects"] == []
+    assert rec["parameters"]["E"]["value"] == pytest.approx(0.8e6, rel=0.01)
