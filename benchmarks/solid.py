@@ -53,7 +53,10 @@ def elastica_floor(kappa):
     """Heavy-elastica ODE (inextensible), tol 1e-8: the cost floor of a sag model."""
     s = np.linspace(0.0, 1.0, 101)
     y = np.vstack([np.zeros_like(s), np.zeros_like(s), s, np.zeros_like(s)])
-    for k in np.linspace(kappa / 4, kappa, 4):
+    levels = [kappa]
+    while levels[-1] > 5.0:
+        levels.append(levels[-1] / 2)
+    for k in reversed(levels):
         sol = solve_bvp(lambda s, y: np.vstack([y[1], -k * (1 - s) * np.cos(y[0]),
                                                 np.cos(y[0]), -np.sin(y[0])]),
                         lambda a, b: np.array([a[0], b[1], a[2], a[3]]), s, y, tol=1e-8,
@@ -121,6 +124,13 @@ def verification_section(spec):
         err = st.tip_mm * 1e-3 / L - elastica_floor(kappa)
         print(f"  heavy elastica kappa={kappa:4.0f}: tip error (x, y) = ({100 * err[0]:+.3f}, "
               f"{100 * err[1]:+.3f}) % of L")
+    for h in (0.001, 0.0005):
+        L, nu, kappa = 0.1, 0.3, 400.0
+        E = rho * g * h * L ** 3 / kappa * 12 * (1 - nu ** 2) / h ** 3
+        st = solve_static(StripModel.from_dimensions(L, h, nu=nu, density_kg_m3=rho), E)
+        err = st.tip_mm * 1e-3 / L - elastica_floor(kappa)
+        print(f"  heavy elastica kappa=400, L/h={L / h:.0f}: tip error (x, y) = "
+              f"({100 * err[0]:+.3f}, {100 * err[1]:+.3f}) % of L")
     r, mu, nu = 0.05, 0.5e6, 0.4
     for nx, ny in ((35, 2), (70, 4)):
         m = StripModel.from_dimensions(0.35, 0.02, nu=nu, density_kg_m3=1000.0, material="svk",

@@ -137,7 +137,10 @@ def _heavy_elastica_tip(kappa):
     """
     s = np.linspace(0.0, 1.0, 201)
     y = np.vstack([np.zeros_like(s), np.zeros_like(s), s, np.zeros_like(s)])
-    for k in np.linspace(kappa / 8, kappa, 8):
+    levels = [kappa]
+    while levels[-1] > 5.0:
+        levels.append(levels[-1] / 2)
+    for k in reversed(levels):
         sol = solve_bvp(lambda s, y: np.vstack([y[1], -k * (1 - s) * np.cos(y[0]),
                                                 np.cos(y[0]), -np.sin(y[0])]),
                         lambda a, b: np.array([a[0], b[1], a[2], a[3]]), s, y, tol=1e-8,
@@ -157,6 +160,20 @@ def test_heavy_elastica(kappa):
     ref = _heavy_elastica_tip(kappa)
     assert np.abs(st.tip_mm * 1e-3 / L - ref).max() < 3e-3
     assert st.tip_mm[1] < 0
+
+
+def test_very_heavy_strip_tends_to_the_inextensible_elastica():
+    # kappa = 400: the FE tip sits below the inextensible elastica by the
+    # self-weight stretch, which scales with kappa (h/L)^2 -> x4 less per halving of h
+    L, nu, kappa = 0.1, 0.3, 400.0
+    ref = _heavy_elastica_tip(kappa)
+    errs = []
+    for h in (0.001, 0.0005):
+        model = StripModel.from_dimensions(L, h, nu=nu, density_kg_m3=RHO)
+        st = solve_static(model, _modulus_for(kappa, L, h, nu))
+        errs.append(np.abs(st.tip_mm * 1e-3 / L - ref).max())
+    assert errs[0] < 3e-3 and errs[1] < 1e-3
+    assert 3.0 < errs[0] / errs[1] < 5.5
 
 
 def test_mixed_formulation_does_not_lock_displacement_formulation_does():
