@@ -74,6 +74,8 @@ class TipTracker:
         self.con0 = None
         self.stations = self._setup_stations(m, stations_mm)
         self.reach = float(reach_w)
+        #: station spacing along the strip, in strip widths
+        self.station_step = 1.0
         #: largest tip move along the strip between frames, px (larger: rejected)
         self.max_along_px = 0.5 * self.w
 
@@ -151,7 +153,7 @@ class TipTracker:
 
     def _locate(self, image, pred, t):
         """Tip (px), tangent and quality around the predicted tip; None if lost."""
-        ks = np.arange(self.reach, 0.99, -0.5)
+        ks = np.arange(self.reach, 0.99, -self.station_step)
         P = pred - (ks * self.w)[:, None] * t
         cs, ok, con = self._centres(image, P, t)
         if ok.sum() < max(3, len(ks) // 2):
