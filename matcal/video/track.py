@@ -6,20 +6,22 @@ Algorithm (:func:`track_tip`)
    passed in), :func:`matcal.video.strip.measure_strip` gives the clamp edge
    (lab origin), the strip look, its apparent width and the tip.
 2. The paper model and the grid-ink colour direction are computed once
-   (the paper does not move); each frame only a small window around the
-   predicted tip (constant-velocity prediction) is turned into the ink-free
-   darkness ``E``.
-3. In that window a few stations are measured across the strip just above
-   the tip (sub-pixel edges, as in :mod:`matcal.video.strip`), a straight line
-   is fitted through their centres and the tip is the end edge along it
-   (half level / end rim). Motion blur smears the band sideways; the band
-   centre is still the exposure-average position.
+   (the paper does not move); each frame, the frame itself is sampled
+   bilinearly only where needed and turned into the ink-free darkness ``E``
+   at those points.
+3. Eight stations one strip width apart above the predicted tip
+   (constant-velocity prediction) are measured across the strip in one
+   batch (sub-pixel half-level edges, as in :mod:`matcal.video.strip`; rim
+   pairs for a translucent strip), a straight line is fitted through their
+   centres and the tip is the end edge along it. Motion blur smears the band
+   sideways; the band centre is still the exposure-average position. A tip
+   that jumps along the strip by more than half a width is rejected.
 4. Optional stations at fixed arc lengths are read along their first-frame
    normals (small-amplitude reading: the lateral band position at that station).
 
 ``quality`` (0..1) is the fraction of stations found times the edge
 contrast relative to the first frame; a frame where the tip is lost gets
-NaN positions and quality 0, and the next frame searches wider.
+NaN positions and quality 0, and the next frame searches from the last tip.
 """
 from __future__ import annotations
 
