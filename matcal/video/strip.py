@@ -154,8 +154,18 @@ def _ink_direction(D, img, paper) -> np.ndarray:
 
 
 # ---------------------------------------------------------------- clamp
-def find_clamp(V, M, side: str, min_area_px: float) -> Clamp:
-    """Largest dark block and its face towards the strip (``side``: where the clamp is)."""
+def find_clamp(M, side: str, min_area_px: float) -> Clamp:
+    """Largest dark block and its face towards the strip.
+
+    Parameters
+    ----------
+    M : (h, w) ndarray
+        Brightest colour channel of the image (dark block: < 40 % of the paper level).
+    side : {"left", "right", "top"}
+        Where the clamp is (``spec.setup.clamp_side``).
+    min_area_px : float
+        Smallest accepted block area, px^2.
+    """
     import cv2
     Mn = M / float(np.percentile(M, 95))
     dark = (Mn < 0.4).astype(np.uint8)
@@ -440,9 +450,9 @@ def measure_strip(image, camera, spec, step_mm: float = 0.5, look: str | None = 
         raise InputError("image size differs from the calibrated camera's")
     mmpp = camera.mm_per_px
     w_exp = spec.geometry.thickness_mm / mmpp
-    E, V, M = feature if feature is not None else strip_feature(img, camera.pitch_mm / mmpp, w_exp)
+    E, _, M = feature if feature is not None else strip_feature(img, camera.pitch_mm / mmpp, w_exp)
     side = spec.setup.clamp_side
-    clamp = find_clamp(V, M, side, min_area_px=(2.0 / mmpp) ** 2)
+    clamp = find_clamp(M, side, min_area_px=(2.0 / mmpp) ** 2)
     start, t0 = _start_point(E, clamp, w_exp)
     lk = look or _detect_look(E, start, t0, w_exp)
     stations = _march(E, start, t0, w_exp, step_mm / mmpp,
