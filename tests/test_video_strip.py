@@ -73,6 +73,9 @@ def test_centerline_rms(measured):
     assert np.all(np.diff(m.s_mm) > 0) and m.s_mm[0] == 0
     assert np.hypot(*(m.tip_mm - ref[-1])) < 0.25
     assert np.all((m.confidence >= 0) & (m.confidence <= 1)) and np.median(m.confidence) > 0.8
+    if name == "parallax":
+        # paper-plane scale: a strip 2 % nearer the camera measures ~2 % longer
+        assert m.s_mm[-1] / spec.geometry.free_length_mm == pytest.approx(1.02, abs=0.004)
 
 
 def test_lab_frame_and_clamp_edge(measured):
@@ -83,15 +86,6 @@ def test_lab_frame_and_clamp_edge(measured):
     if name != "parallax":   # the clamp face is in the strip plane (parallax moves it)
         edge = np.asarray(truth.data["clamp"]["edge_px"])
         assert np.hypot(*(m.origin_px - edge)) < 0.5
-
-
-def test_parallax_scale_is_visible(measured):
-    """Paper-plane scale: a strip 2 % nearer the camera measures ~2 % longer."""
-    name, spec, truth, m, _ = measured
-    if name != "parallax":
-        pytest.skip("parallax case only")
-    L = spec.geometry.free_length_mm
-    assert m.s_mm[-1] / L == pytest.approx(1.02, abs=0.004)
 
 
 def test_strip_leaving_the_frame(tmp_path):
