@@ -142,6 +142,7 @@ class MonolithicFSI:
     maxiter: int = 25
     vscale: float = 1e-4
     anderson: int = 8
+    max_halvings: int = 3
     refactor_after: int = 10
     t: float = 0.0
     _lu: object = field(default=None, repr=False)
@@ -270,7 +271,40 @@ class MonolithicFSI:
 
     # ------------------------------------------------------------------ step
     def step(self) -> StepInfo:
-        """Advance one time step: quasi-Newton with Anderson acceleration.
+        """Advance one time step ``dt``; a step that does not converge is retried
+        as two half steps (at most ``max_halvings`` times nested).
+
+        Raises
+        ------
+        ConvergenceError
+            Still no convergence (or the mesh guard) at the smallest sub-step;
+            the state is left at the last converged time.
+        """
+        t0 = time.perf_counter()
+        info = self._advance(self.dt, 0)
+        return StepInfo(info.t, info.iterations, info.factorized, info.jmin, info.residual,
+                        time.perf_counter() - t0)
+
+    def _advance(self, dt: float, depth: int) -> StepInfo:
+        dt_full = self.dt
+        self.dt = dt
+        try:
+            return self._newton_step()
+        except ConvergenceError as exc:
+            if depth >= self.max_halvings:
+                raise
+            log.info("t=%.5f: %s; retrying as two steps of %.3g s", self.t, exc, dt / 2)
+        finally:
+            self.dt = dt_full
+        self._stale = True
+        a = self._advance(dt / 2, depth + 1)
+        b = self._advance(dt / 2, depth + 1)
+        self._stale = True  # the matrix was built for the half step
+        return StepInfo(b.t, a.iterations + b.iterations, a.factorized + b.factorized,
+                        min(a.jmin, b.jmin), b.residual, a.wall_s + b.wall_s)
+
+    def _newton_step(self) -> StepInfo:
+        """One time step: quasi-Newton with Anderson acceleration.
 
         The Newton matrix (exact in v, p at frozen mesh geometry) is factorised
         once and reused across iterations and steps; the missing mesh-geometry
@@ -331,6 +365,8 @@ class MonolithicFSI:
             self._stale = True
             raise ConvergenceError(f"FSI Newton did not converge at t = {t_new:.4f} s "
                                    f"({self.maxiter} iterations, |dv| = {dv:.2e} m/s); reduce the time step")
+        if it >= self.refactor_after:
+            self._stale = True  # start the next step with a fresh matrix
         v, p = x[: self.nv].copy(), x[self.nv:].copy()
         _, um, _, jmin = self._kinematics(v, t_new)
         self.vo, self.v, self.p, self.u = v.copy(), v, p, um
