@@ -116,12 +116,17 @@ def filter_free(windows=((0.2, 0.32), (0.55, 0.67), (1.19, 1.31))) -> None:
 
     tr = read_trace(REAL / "lms_decay.csv")
     an = analyse_trace(tr.t_s, tr.x, band=(143.9, 163.9), kind=tr.kind)
-    freqs = [151.0, 556.0, 1128.0, 1500.0, 2652.0, 2877.0, 2800.0, 623.0]
+    from scipy.signal import find_peaks
     print("| window (s) | amplitude | f raw fit (Hz) | f matcal | zeta raw fit | zeta matcal |")
     print("|---|---|---|---|---|---|")
     for lo, hi in windows:
         w = (tr.t_s >= lo) & (tr.t_s < hi)
         x, tau = tr.x[w], tr.t_s[w] - tr.t_s[w].mean()
+        n = 16 * x.size                      # start: the 8 largest peaks of this window
+        spec = np.abs(np.fft.rfft((x - x.mean()) * np.hanning(x.size), n))
+        fgrid = np.fft.rfftfreq(n, (tr.t_s[-1] - tr.t_s[0]) / (tr.t_s.size - 1))
+        pk, _ = find_peaks(spec, distance=int(30 / fgrid[1]))
+        freqs = sorted(fgrid[pk[np.argsort(spec[pk])[::-1][:8]]])
 
         def basis(p):
             cols = [np.ones_like(tau)]
@@ -141,10 +146,11 @@ def filter_free(windows=((0.2, 0.32), (0.55, 0.67), (1.19, 1.31))) -> None:
                        Parameter(f"z{k}", 0.003, min=-0.05, max=0.2)]
         res = least_squares_fit(resid, params, raise_on_failure=False)
         c = np.linalg.lstsq(basis([res.value(p.name) for p in params]), x, rcond=None)[0]
-        amp = math.hypot(c[1], c[2])
+        k = int(np.argmin([abs(res.value(f"f{i}") - 151.0) for i in range(len(freqs))]))
+        amp = math.hypot(c[1 + 2 * k], c[2 + 2 * k])
         f, z = an.backbone.at(amp)
-        print(f"| {lo}-{hi} | {amp:.1f} | {res.value('f0'):.3f} | {float(f):.3f} | "
-              f"{res.value('z0'):.5f} | {float(z):.5f} |")
+        print(f"| {lo}-{hi} | {amp:.1f} | {res.value(f'f{k}'):.3f} | {float(f):.3f} | "
+              f"{res.value(f'z{k}'):.5f} | {float(z):.5f} |")
 
 
 def thesis() -> None:

@@ -216,7 +216,6 @@ def test_real_backbone_agrees_with_published_pff(lms_analysis, amp):
     assert z == pytest.approx(z_ref, rel=0.15)
 
 
-@pytest.mark.slow
 def test_real_backbone_at_100_against_filter_free_fit(lms_analysis):
     """At amplitude ~100 the published PFF estimate sits 20-25 % below ours; an
     independent estimate without any band-pass -- a least-squares fit of eight
@@ -226,7 +225,12 @@ def test_real_backbone_at_100_against_filter_free_fit(lms_analysis):
     win = (tr.t_s >= 0.2) & (tr.t_s < 0.32)
     t, x = tr.t_s[win], tr.x[win]
     tau = t - t.mean()
-    freqs = [151.0, 556.0, 1128.0, 1500.0, 2652.0, 2877.0, 2800.0, 623.0]
+    from scipy.signal import find_peaks     # start: the 8 largest peaks of this window
+    n = 16 * t.size
+    spec = np.abs(np.fft.rfft((x - x.mean()) * np.hanning(t.size), n))
+    fgrid = np.fft.rfftfreq(n, (t[-1] - t[0]) / (t.size - 1))
+    pk, _ = find_peaks(spec, distance=int(30 / fgrid[1]))
+    freqs = sorted(fgrid[pk[np.argsort(spec[pk])[::-1][:8]]])
 
     def basis(p):
         cols = [np.ones_like(tau)]
@@ -246,8 +250,9 @@ def test_real_backbone_at_100_against_filter_free_fit(lms_analysis):
     res = least_squares_fit(resid, params, raise_on_failure=False)
     B = basis([res.value(p.name) for p in params])
     c = np.linalg.lstsq(B, x, rcond=None)[0]
-    amp_ind = math.hypot(c[1], c[2])
-    f_ind, z_ind = res.value("f0"), res.value("z0")
+    k = int(np.argmin([abs(res.value(f"f{i}") - 151.0) for i in range(len(freqs))]))
+    amp_ind = math.hypot(c[1 + 2 * k], c[2 + 2 * k])
+    f_ind, z_ind = res.value(f"f{k}"), res.value(f"z{k}")
     f, z = d.backbone.at(amp_ind)
     assert 90 < amp_ind < 115
     assert f == pytest.approx(f_ind, rel=2e-4)
