@@ -205,6 +205,7 @@ class _Writers:
         items = "\n".join(f'    <DataSet timestep="{t:.6f}" part="0" file="{n}"/>' for t, n in self.pvd)
         atomic_write_text(self.out / "fin.pvd", '<?xml version="1.0"?>\n<VTKFile type="Collection" '
                           f'version="0.1">\n  <Collection>\n{items}\n  </Collection>\n</VTKFile>\n', force=True)
+        (self.out / "fin.pvd").chmod(0o644)  # the atomic writer's temp file is private
         png = self.out / f"frames/vorticity_{k:04d}.png"
         vorticity_png(png, fsi, self.setup.geometry, title=f"t = {fsi.t:.3f} s")
         self.frames.append(png)
