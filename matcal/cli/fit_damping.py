@@ -50,6 +50,8 @@ def register(sub) -> None:
     p.add_argument("--force", action="store_true", help="overwrite existing outputs")
     p.add_argument("--column", default=None, metavar="NAME", help="trace: signal column")
     p.add_argument("--time-column", default=None, metavar="NAME", help="trace: time column")
+    p.add_argument("--no-diagnose", action="store_true",
+                   help="skip the residual diagnosis (air drag, Coulomb friction, second mode)")
     p.add_argument("--verify-cycles", type=float, default=5.0, metavar="N",
                    help="periods of the transient FE check (default 5, at least 4.5; 0 skips it)")
     p.set_defaults(func=run)
@@ -68,6 +70,12 @@ class _Bar:
 
     def __call__(self, done: int, total: int) -> None:
         pct = 5 * int(20 * done / max(total, 1))
+        if not sys.stderr.isatty():          # logs: one line per quarter, no carriage returns
+            pct = 25 * (pct // 25)
+            if pct != self.last:
+                self.last = pct
+                sys.stderr.write(f"matcal fit-damping: {self.label} {pct:3d}%\n")
+            return
         if pct != self.last:
             self.last = pct
             n = pct // 5
@@ -176,12 +184,15 @@ def run(args) -> int:
         times["analysis"] = times.get("analysis", 0.0) + time.perf_counter() - t0
         _say(f"{Path(media).name}: period {an.period_s:.6g} s, damping ratio "
              f"{an.damping_ratio:.4g} +- {an.damping_ratio_stderr:.2g}")
+        diag = None
+        if not args.no_diagnose:
+            an, diag = _diagnose(an, Path(media).name, times)
         analyses.append(an)
-        extras.append(extra)
+        extras.append(dict(extra, diagnosis=diag))
     result, points, check = None, None, None
     if specs and E is not None:
         result, points, check = _material(analyses, specs, E, E_std, args, times)
-    rec = _record(args, analyses, extras, specs, E, result, points, check)
+    rec = _record(args, analyses, extras, specs, (E, E_std), result, points, check)
     _say("writing the record and the report ...")
     from ..record import write_record
     from ..report import write_report
@@ -228,16 +239,64 @@ def _material(analyses, specs, E, E_std, args, times):
     return result, points, check
 
 
+#: diagnosis effects that carry an amplitude-dependent part of the damping
+AMPLITUDE_EFFECTS = ("air_drag", "coulomb_friction")
+
+
+def _diagnose(an, name: str, times: dict):
+    """Run the decay diagnosis on the analysed (band-limited) signal.
+
+    Returns the analysis to use downstream and the Diagnosis. When the
+    diagnosis adds an amplitude-dependent effect (air drag, Coulomb friction)
+    with high confidence, the returned analysis carries the amplitude-
+    independent (linear) damping ratio of the extended model, as the record
+    contract asks; its stderr is kept from the plain fit (approximate).
+    """
+    import dataclasses
+
+    from ..diagnose import diagnose_decay
+
+    t0 = time.perf_counter()
+    diag = diagnose_decay(an.t_s, an.signal, f0_hz=an.frequency_hz, zeta0=an.damping_ratio)
+    times["diagnosis"] = times.get("diagnosis", 0.0) + time.perf_counter() - t0
+    found = [e.name for e in diag.effects]
+    _say(f"{name}: diagnosis: {diag.summary()}")
+    strong = [e for e in diag.effects if e.name in AMPLITUDE_EFFECTS
+              and e.extra.get("confidence", "high") == "high"]
+    zeta_lin = diag.after.summary.get("damping_ratio")
+    if strong and zeta_lin is not None and np.isfinite(zeta_lin) and zeta_lin > 0:
+        log.info("%s: %s found; linear damping ratio %.4g (plain fit %.4g)",
+                 name, ", ".join(found), zeta_lin, an.damping_ratio)
+        an = dataclasses.replace(an, damping_ratio=float(zeta_lin))
+    return an, diag
+
+
+def _diagnosis_block(extras) -> dict | None:
+    """The record's diagnosis: the first decay's, plus one block per decay."""
+    diags = [e.get("diagnosis") for e in extras]
+    if not any(d is not None for d in diags):
+        return None
+    first = next(d for d in diags if d is not None).to_record()
+    if len(diags) > 1:
+        first["per_decay"] = [d.to_record() if d is not None else None for d in diags]
+        first["effects"] = [dict(e, decay=i) for i, d in enumerate(diags) if d is not None
+                            for e in d.to_record()["effects"]]
+        first["unexplained_structure"] = any(d.unexplained_structure for d in diags
+                                             if d is not None)
+    return first
+
+
 def _measurement(an, extra) -> dict:
     m = an.to_record()
-    m.update({k: v for k, v in extra.items() if k != "scale_mm_per_px"})
+    m.update({k: v for k, v in extra.items() if k not in ("scale_mm_per_px", "diagnosis")})
     m["scale_mm_per_px"] = extra.get("scale_mm_per_px")
     return m
 
 
-def _record(args, analyses, extras, specs, E, result, points, check) -> dict:
+def _record(args, analyses, extras, specs, modulus, result, points, check) -> dict:
     from ..record import build_record
 
+    E, E_std = modulus
     an = analyses[0]
     meas = _measurement(an, extras[0])
     if len(analyses) > 1:
@@ -251,6 +310,7 @@ def _record(args, analyses, extras, specs, E, result, points, check) -> dict:
                          for p in points]
     if result is not None:
         params = _parameters(result)
+        params["E"] = _modulus_parameter(E, E_std, args)
         fit = {"residual_rms_mm": None, "n_points": int(result.n_points), "dof": int(result.dof),
                "residual_rms": float(result.rms), "residual_unit": "stderr of zeta",
                "warnings": list(result.warnings), "E_Pa": E,
@@ -265,7 +325,9 @@ def _record(args, analyses, extras, specs, E, result, points, check) -> dict:
                "n_points": int(an.fit.n_points), "residual_rms": an.residual_rms,
                "residual_unit": an.unit, "warnings": notes + list(an.fit.warnings)}
     model = {"kinematics": "large-deformation", "material": "neo-hookean" if specs else None,
-             "damping": args.model if result is not None else None, "effects": []}
+             "damping": args.model if result is not None else None,
+             "effects": sorted({e.name for x in extras if x.get("diagnosis") is not None
+                                for e in x["diagnosis"].effects})}
     spec_arg = None if not specs else (specs if len(specs) > 1 else specs[0])
     inputs = list(args.media) + ([args.modulus] if args.modulus else [])
     series = {"t_s": an.t_s, "trace": an.signal, "trace_fit": an.fitted, "trace_unit": an.unit,
@@ -273,8 +335,16 @@ def _record(args, analyses, extras, specs, E, result, points, check) -> dict:
                            "t0_s": float(an.t_s[0]), "offset": an.offset},
               "cycle_amplitude": an.log_decrement_amplitude, "log_decrement": an.log_decrement}
     return build_record(spec_arg, "decay", model=model, parameters=params, fit=fit,
-                        measurement=meas, inputs=inputs, command=" ".join(args.argv),
-                        series=series)
+                        measurement=meas, diagnosis=_diagnosis_block(extras), inputs=inputs,
+                        command=" ".join(args.argv), series=series)
+
+
+def _modulus_parameter(E: float, E_std: float | None, args) -> dict:
+    """E as an input of the damping fit (held fixed here), so the record is self-contained."""
+    src = f"calibration record {args.modulus}" if args.modulus else "--E on the command line"
+    ci = None if E_std is None else [E - 1.959964 * E_std, E + 1.959964 * E_std]
+    return {"value": float(E), "unit": "Pa", "stderr": E_std, "ci95": ci, "fixed": True,
+            "note": f"input, not fitted here: from {src}"}
 
 
 def _parameters(result) -> dict:
