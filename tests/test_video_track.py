@@ -115,3 +115,48 @@ def test_lossy_video_tip_noise(tmp_path):
     df = track_tip(out, spec=spec)
     ex = df.x_mm.to_numpy() - truth.tip_mm[:, 0]
     assert np.std(ex) <= 0.05 and abs(np.mean(ex)) < 0.05
+
+
+@pytest.fixture(scope="module")
+def translucent_decay(tmp_path_factory):
+    """Ecoflex 30 (translucent white) strip hanging along the u = 0 major grid line."""
+    from matcal.specimen import load_specimen
+    from conftest import SPECIMENS
+    spec = load_specimen(SPECIMENS / "ecoflex30_decay63.toml")
+    t = np.arange(0, 1.2, 1 / 1200)
+    out = tmp_path_factory.mktemp("track_eco") / "eco.avi"
+    cam = default_camera(spec, width_px=800, height_px=450)
+    truth = render_decay(spec, t, _swing_shapes(spec, t), out, fps=FPS, camera=cam, seed=5)
+    return spec, truth, track_tip(out, spec=spec)
+
+
+def test_translucent_along_grid_line(translucent_decay):
+    """The faint strip straddling a major line is followed to its tip in (almost) every frame.
+
+    Measured at 800x450 (0.19 mm/px): tip found in 94 % of the frames, x error
+    -0.06 +- 0.11 mm, y error 0.07 +- 0.04 mm (RMS 0.13 / 0.08 mm) -- looser
+    than for an opaque strip (bounds below leave a margin over those figures).
+    """
+    spec, truth, df = translucent_decay
+    ok = np.isfinite(df.x_mm.to_numpy())
+    ex = df.x_mm.to_numpy()[ok] - truth.tip_mm[ok, 0]
+    ey = df.y_mm.to_numpy()[ok] - truth.tip_mm[ok, 1]
+    assert ok.mean() >= 0.9
+    assert df.y_mm[ok].mean() == pytest.approx(-spec.geometry.free_length_mm, abs=0.5)
+    assert np.sqrt(np.mean(ex ** 2)) <= 0.2 and np.sqrt(np.mean(ey ** 2)) <= 0.15
+
+
+def test_translucent_period(translucent_decay):
+    """Period of the synthetic sinusoid from the translucent tip trace within 0.1 % (measured 0.04 %)."""
+    from scipy.optimize import curve_fit
+    _, _, df = translucent_decay
+    ok = np.isfinite(df.x_mm.to_numpy())
+    t, x = df.t_s.to_numpy()[ok], df.x_mm.to_numpy()[ok]
+
+    def model(t, a, T, ph, c):
+        return a * np.cos(2 * np.pi * t / T + ph) + c
+
+    z = t[:-1][np.diff(np.sign(x - x.mean())) != 0]
+    p, _ = curve_fit(model, t, x, p0=[np.ptp(x) / 2, 2 * np.mean(np.diff(z)), 0.0, x.mean()])
+    assert abs(p[1] / PERIOD_S - 1) <= 1e-3
+    assert abs(p[0]) == pytest.approx(AMP_MM, rel=0.02)

@@ -36,7 +36,7 @@ import numpy as np
 
 from ..errors import InputError, MeasurementError
 
-__all__ = ["StripMeasurement", "measure_strip", "strip_feature", "find_clamp", "Clamp"]
+__all__ = ["StripMeasurement", "measure_strip", "strip_feature", "lightening", "grid_line_mask", "tip_translucent", "find_clamp", "Clamp"]
 
 log = logging.getLogger(__name__)
 
@@ -314,9 +314,107 @@ class _Station:
     contrast: float
 
 
+def _edges_box(o, v, w_exp):
+    """Band centre as the best match of a box of the known width -> (left, right, contrast) or None.
+
+    Used on the lightening image of a translucent strip (see
+    :func:`lightening`): the profile is averaged over a sliding window of
+    ``w_exp``, its maximum (parabola-refined) is the band centre; the
+    returned edges are the centre -/+ ``w_exp / 2`` (width not measured).
+    """
+    step = o[1] - o[0]
+    if np.isnan(v).any():
+        return None
+    n = max(int(round(w_exp / step)), 3)
+    f = np.convolve(v, np.ones(n) / n, mode="same")
+    sel = np.nonzero(np.abs(o) < 0.8 * w_exp)[0]
+    k = sel[np.argmax(f[sel])]
+    if k in (0, len(o) - 1):
+        return None
+    a, b, c = f[k - 1], f[k], f[k + 1]
+    den = a - 2 * b + c
+    cen = o[k] + (0.5 * (a - c) / den if den < 0 else 0.0) * step
+    base = np.median(v[np.abs(o - cen) > 0.8 * w_exp])
+    return cen - 0.5 * w_exp, cen + 0.5 * w_exp, float(b - base)
+
+
+def grid_line_mask(image, camera, strip_px: float, depth: float = 0.03,
+                   shifts_mm=(-20.0, -10.0, 10.0, 20.0)) -> np.ndarray:
+    """Pixels on a grid line, (h, w) bool, found without looking at the strip.
+
+    The grid repeats every major pitch (10 mm): the median of the image
+    shifted by whole major pitches along u (paper mm, through the camera
+    model) is the paper with its lines but without a (hanging, narrow)
+    strip. Its blue + red brightness more than ``depth`` below the local
+    paper level marks the line pixels, also where the strip covers them.
+
+    Parameters
+    ----------
+    image : (h, w, 3) uint8 BGR
+    camera : CameraModel
+    strip_px : float
+        Strip thickness, px (sizes the paper-level window).
+    """
+    import cv2
+    h, w = image.shape[:2]
+    yy, xx = np.mgrid[0:h, 0:w].astype(np.float64)
+    uv = camera.px_to_mm(np.column_stack([xx.ravel(), yy.ravel()]))
+    br = image[..., 0].astype(np.float32) + image[..., 2]
+    stack = []
+    for du in shifts_mm:
+        q = camera.mm_to_px(uv + np.array([du * camera.pitch_mm, 0.0])).astype(np.float32)
+        sh = cv2.remap(br, q[:, 0].reshape(h, w), q[:, 1].reshape(h, w), cv2.INTER_LINEAR,
+                       borderMode=cv2.BORDER_CONSTANT, borderValue=np.nan)
+        stack.append(np.where(np.isfinite(sh), sh, br))     # outside the frame: unshifted
+    B = np.median(np.stack(stack), axis=0)
+    k = int(3 * strip_px) | 1
+    med = cv2.medianBlur(np.clip(B / 2, 0, 255).astype(np.uint8), k).astype(np.float32) * 2
+    return B < (1.0 - depth) * med
+
+
+def lightening(image, strip_px: float, green_dn: float = 8.0, sigma_px: float = 1.5,
+               grow_px: int = 0, dark: float = 0.03, line_mask=None) -> np.ndarray:
+    """How much brighter than the local paper the non-ink pixels are, (h, w) float32.
+
+    A white translucent strip lightens the blue + red channels of the paper
+    between the grid lines; the green ink darkens them. ``L = (B + R) / m - 1``
+    with ``m`` the median of ``B + R`` over a window of three strip widths
+    (the paper level). Pixels that are ink (greener than the local median
+    by more than ``green_dn``, which a 55 %-opaque strip does not hide) or
+    dark (``L < -0.08``: lines, refracting rims) are left out and filled by
+    a normalised Gaussian average (``sigma_px``). A grid line parallel to the
+    strip therefore does not compete with it.
+
+    Parameters
+    ----------
+    image : (h, w, 3) uint8 BGR
+    strip_px : float
+        Expected strip thickness, px.
+    """
+    import cv2
+    img = image.astype(np.float32)
+    br = img[..., 0] + img[..., 2]
+    k = int(3 * strip_px) | 1
+    med = cv2.medianBlur(np.clip(br / 2, 0, 255).astype(np.uint8), k).astype(np.float32) * 2
+    L = br / np.maximum(med, 1.0) - 1.0
+    g = img[..., 1] - 0.5 * br
+    g = g - cv2.medianBlur(np.clip(g + 128, 0, 255).astype(np.uint8), k).astype(np.float32) + 128
+    ink = (g >= green_dn) if line_mask is None else line_mask
+    wt = (~ink & (L > -dark)).astype(np.uint8)
+    if grow_px > 0:                    # partly covered pixels next to the ink too
+        wt = cv2.erode(wt, np.ones((2 * grow_px + 1,) * 2, np.uint8))
+    wt = wt.astype(np.float32)
+    out = np.zeros_like(L)
+    for sig in (4.0 * sigma_px, sigma_px):   # wide fill for gaps, fine where there are data
+        num = cv2.GaussianBlur(L * wt, (0, 0), sig)
+        den = cv2.GaussianBlur(wt, (0, 0), sig)
+        out = np.where(den > 0.15, num / np.maximum(den, 0.15), out)
+    return out.astype(np.float32)
+
+
 def _measure_at(E, p, t, w_exp, look):
     o, v = _normal_profile(E, p, t, 1.6 * w_exp)
-    r = (_edges_opaque if look == "opaque" else _edges_rims)(o, v, w_exp)
+    r = {"opaque": _edges_opaque, "box": _edges_box}.get(look, _edges_rims)(o, v, w_exp)
     if r is None:
         return None
     lo, hi, con = r
@@ -333,8 +431,11 @@ def _detect_look(E, p, t, w_exp) -> str:
     return "opaque" if inner - outer > 0.55 * (peak - outer) else "translucent"
 
 
-def _march(E, start, t0, w_exp, step_px, look, max_len_px, max_miss: int = 3):
-    """Follow the strip from ``start`` along ``t0``; returns the list of stations."""
+def _march(E, start, t0, w_exp, step_px, look, max_len_px, max_miss: int = 3, tan_k: int = 3):
+    """Follow the strip from ``start`` along ``t0``; returns the list of stations.
+
+    The march direction is the chord over the last ``tan_k`` stations.
+    """
     st = _measure_at(E, start, t0, w_exp, look)
     if st is None or st.contrast <= 0 or not (0.5 < st.width / w_exp < 1.8):
         raise MeasurementError("strip not found at the clamp edge")
@@ -346,7 +447,7 @@ def _march(E, start, t0, w_exp, step_px, look, max_len_px, max_miss: int = 3):
         last = out[-1]
         t = last.t
         if len(out) >= 3:
-            d = out[-1].c - out[-3].c
+            d = out[-1].c - out[-min(len(out), tan_k)].c
             t = d / np.linalg.norm(d)
         p = (last.c if misses == 0 else p) + step_px * t
         margin = 0.6 * w_exp
@@ -396,6 +497,42 @@ def _tip(E, last: _Station, w_exp, look):
         wv = np.maximum(v[win] - outer, 0.0)
         s = float(o[win] @ wv / wv.sum()) if wv.sum() > 0 else o[k]
     return last.c + s * t
+
+
+def tip_translucent(sample_L, sample_E, c, d, w_exp):
+    """Tip of a translucent strip along the axis ``c + s d`` (px) -> (2,) px or None.
+
+    The lightened band (``sample_L``, see :func:`lightening`) ends where it
+    falls to half its plateau (coarse end ``s_L``); the end rim is the peak
+    of the ink-free darkness (``sample_E``) within ``s_L - 0.3 w .. s_L + 0.6 w``
+    (centroid-refined). Both samplers map (..., 2) px points to values.
+    """
+    if not (np.all(np.isfinite(c)) and np.all(np.isfinite(d))):
+        return None
+    n = np.array([-d[1], d[0]])
+    o = np.arange(-2.0 * w_exp, 3.0 * w_exp, 0.25)
+    lat = np.linspace(-0.25, 0.25, 5) * w_exp
+    pts = c + o[None, :, None] * d + lat[:, None, None] * n
+    vL = sample_L(pts).mean(axis=0)
+    if np.isnan(vL).any():
+        return None                    # the end region leaves the frame
+    inner, outer = np.median(vL[o < 0]), np.median(vL[o > 2.0 * w_exp])
+    half = 0.5 * (inner + outer)
+    k = np.nonzero((o > -0.5 * w_exp) & (vL < half))[0]
+    if inner - outer <= 0 or len(k) == 0 or k[0] == 0:
+        return None
+    k = k[0]
+    sL = o[k - 1] + 0.25 * (vL[k - 1] - half) / (vL[k - 1] - vL[k])
+    vE = sample_E(pts).mean(axis=0)
+    sel = np.nonzero((o > sL - 0.3 * w_exp) & (o < sL + 0.6 * w_exp))[0]
+    if len(sel) == 0 or np.isnan(vE).any():
+        return None
+    j = sel[np.argmax(vE[sel])]
+    base = np.nanmedian(vE[o > sL + 1.0 * w_exp])
+    win = slice(max(j - 4, 0), j + 5)
+    wv = np.maximum(vE[win] - base, 0.0)
+    s = float(o[win] @ wv / wv.sum()) if wv.sum() > 0 else o[j]
+    return c + s * d
 
 
 # ---------------------------------------------------------------- lab frame
@@ -455,12 +592,28 @@ def measure_strip(image, camera, spec, step_mm: float = 0.5, look: str | None = 
     clamp = find_clamp(M, side, min_area_px=(2.0 / mmpp) ** 2)
     start, t0 = _start_point(E, clamp, w_exp)
     lk = look or _detect_look(E, start, t0, w_exp)
-    stations = _march(E, start, t0, w_exp, step_mm / mmpp,
-                      lk, 1.1 * spec.geometry.free_length_mm / mmpp)
-    tip_px = _tip(E, stations[-1], w_exp, lk)
+    free_px = spec.geometry.free_length_mm / mmpp
+    stations = _march(E, start, t0, w_exp, step_mm / mmpp, lk, 1.1 * free_px)
+    band = lk == "translucent" and len(stations) * step_mm / mmpp < 0.9 * free_px
+    if band:        # rims lost (e.g. along a grid line): follow the lightened band instead
+        L = lightening(img, w_exp, line_mask=grid_line_mask(img, camera, w_exp))
+        stations = _march(L, start, t0, w_exp, step_mm / mmpp, "box", 1.1 * free_px,
+                          max_miss=6, tan_k=9)
+        con = np.array([s.contrast for s in stations])
+        while len(stations) > 12 and stations[-1].contrast < 0.6 * np.median(con):
+            stations.pop()
+        c, d = _fit_line(np.array([s.c for s in stations[-16:]]))
+        d = d if d @ stations[-1].t > 0 else -d
+        c = c + ((stations[-1].c - c) @ d) * d
+        stations[-1].t = d
+        tip_px = tip_translucent(lambda q: _sample(L, q), lambda q: _sample(E, q), c, d, w_exp)
+        if tip_px is None:
+            raise MeasurementError("strip tip not found (strip may leave the frame)")
+    else:
+        tip_px = _tip(E, stations[-1], w_exp, lk)
     while len(stations) > 2 and (stations[-1].c - tip_px) @ stations[-1].t > -0.25 * w_exp:
         stations.pop()                    # stations on the end face itself or beyond the tip
-    origin = _origin(clamp, stations)
+    origin = _origin(clamp, stations, clamped=band)
     c_px = np.vstack([origin, _smooth([s.c for s in stations]), tip_px])
     edges = np.array([[s.left, s.right] for s in stations])
     edges = np.vstack([edges[:1], edges, edges[-1:]])
@@ -535,13 +688,21 @@ def _smooth(pts, window: int = 9):
     return out
 
 
-def _origin(clamp: Clamp, stations):
+def _origin(clamp: Clamp, stations, clamped: bool = False):
     """Clamp edge on the mid-line: the first stations' lateral offset from the
-    face, fitted as a quadratic in the distance from the face, at distance 0."""
-    pts = np.array([s.c for s in stations[:10]])
+    face, fitted as a quadratic in the distance from the face, at distance 0.
+
+    ``clamped``: the quadratic has no linear term (the strip leaves the clamp
+    along the face normal), fitted over the first 20 stations -- for noisy
+    (translucent) station centres.
+    """
+    pts = np.array([s.c for s in stations[:20 if clamped else 10]])
     rel = pts - clamp.p0
     a = rel @ clamp.normal          # distance from the face
     b = rel @ clamp.d               # position along the face
+    if clamped and len(pts) >= 5:
+        A = np.column_stack([np.ones_like(a), a * a])
+        return clamp.p0 + np.linalg.lstsq(A, b, rcond=None)[0][0] * clamp.d
     deg = 2 if len(pts) >= 5 else (1 if len(pts) >= 2 else 0)
     b0 = np.polyval(np.polyfit(a, b, deg), 0.0) if deg else b[0]
     return clamp.p0 + b0 * clamp.d

@@ -32,7 +32,8 @@ import numpy as np
 
 from ..errors import InputError, MeasurementError
 from .io import MediaReader, open_media
-from .strip import _edges_rims, _fit_line, lab_axes, measure_strip, paper_model
+from .strip import (_edges_box, _fit_line, _sample, grid_line_mask, lab_axes, lightening,
+                    measure_strip, paper_model, tip_translucent)
 
 __all__ = ["track_tip", "save_trace", "TipTracker"]
 
@@ -68,6 +69,8 @@ class TipTracker:
         self.w = float(np.median(m.width_mm)) / mmpp          # apparent width, px
         paper, self.ink = paper_model(image.astype(np.float32), camera.pitch_mm / mmpp, self.w)
         self.paper = np.ascontiguousarray(paper + 1.0)
+        # translucent: grid-line pixels (static paper) for the lightening image
+        self.lines = None if self.look == "opaque" else grid_line_mask(image, camera, self.w)
         self.origin_mm = camera.px_to_mm(m.origin_px[None])[0]
         self.axes = lab_axes(spec.setup.clamp_side)
         c = m.centerline_px
@@ -109,13 +112,19 @@ class TipTracker:
         return np.sqrt(np.sum(perp * perp, axis=-1)).reshape(pts.shape[:-1])
 
     def _profiles(self, image, P, t):
-        """E across the strip at stations P (m, 2) (normal to t), averaged over 5 px along."""
+        """Feature across the strip at stations P (m, 2) (normal to t), averaged over 5 px along.
+
+        Opaque: ink-free darkness E; translucent: the lightening image of
+        the current frame (set by :meth:`step`).
+        """
         n = np.array([-t[1], t[0]])
         o = np.arange(-1.6 * self.w, 1.6 * self.w + 0.125, 0.25)
         along = np.arange(-2.0, 2.5, 1.0)
         pts = (P[:, None, None, :] + along[None, :, None, None] * t
                + o[None, None, :, None] * n)
-        return o, self._E_at(image, pts).mean(axis=1)
+        if self.look == "opaque":
+            return o, self._E_at(image, pts).mean(axis=1)
+        return o, _sample(self._L, pts).mean(axis=1)
 
     def _centres(self, image, P, t):
         """Band centres (m, 2), valid (m,), contrast (m,) at stations P across direction t."""
@@ -123,7 +132,7 @@ class TipTracker:
         if self.look == "opaque":
             lo, hi, con = _edges_opaque_batch(o, V, self.w)
         else:
-            r = [_edges_rims(o, v, self.w) for v in V]
+            r = [_edges_box(o, v, self.w) for v in V]
             lo = np.array([x[0] if x else np.nan for x in r])
             hi = np.array([x[1] if x else np.nan for x in r])
             con = np.array([x[2] if x else np.nan for x in r])
@@ -134,6 +143,9 @@ class TipTracker:
 
     def _end(self, image, c, d):
         """Tip along d from the centre point c near the end (half level / end rim)."""
+        if self.look != "opaque":
+            return tip_translucent(lambda q: _sample(self._L, q), lambda q: self._E_at(image, q),
+                                   c, d, self.w)
         n = np.array([-d[1], d[0]])
         o = np.arange(-1.0 * self.w, 3.0 * self.w, 0.25)
         lat = np.linspace(-0.3, 0.3, 5) * self.w
@@ -196,6 +208,8 @@ class TipTracker:
     def step(self, image):
         """Tip of one frame -> (tip px (2,), quality, station px list)."""
         s = self.state
+        if self.look != "opaque":
+            self._L = lightening(image, self.w, line_mask=self.lines)
         pred = s.tip + s.vel
         r = self._locate(image, pred, s.t)
         if r is None:                         # lost: search wider around the last tip
