@@ -338,6 +338,9 @@ def _edges_box(o, v, w_exp):
     return cen - 0.5 * w_exp, cen + 0.5 * w_exp, float(b - base)
 
 
+_BAND_MIN_CON = 0.35
+
+
 def grid_line_mask(image, camera, strip_px: float, depth: float = 0.03,
                    shifts_mm=(-20.0, -10.0, 10.0, 20.0)) -> np.ndarray:
     """Pixels on a grid line, (h, w) bool, found without looking at the strip.
@@ -431,10 +434,12 @@ def _detect_look(E, p, t, w_exp) -> str:
     return "opaque" if inner - outer > 0.55 * (peak - outer) else "translucent"
 
 
-def _march(E, start, t0, w_exp, step_px, look, max_len_px, max_miss: int = 3, tan_k: int = 3):
+def _march(E, start, t0, w_exp, step_px, look, max_len_px, max_miss: int = 3, tan_k: int = 3,
+           min_con: float = 0.5):
     """Follow the strip from ``start`` along ``t0``; returns the list of stations.
 
-    The march direction is the chord over the last ``tan_k`` stations.
+    The march direction is the chord over the last ``tan_k`` stations; a
+    station counts when its contrast exceeds ``min_con`` times the median.
     """
     st = _measure_at(E, start, t0, w_exp, look)
     if st is None or st.contrast <= 0 or not (0.5 < st.width / w_exp < 1.8):
@@ -457,7 +462,7 @@ def _march(E, start, t0, w_exp, step_px, look, max_len_px, max_miss: int = 3, ta
         con_ref = np.median([s.contrast for s in out])
         wid_ref = np.median([s.width for s in out[-10:]])
         nrm = np.array([-t[1], t[0]])
-        good = (st is not None and st.contrast > 0.5 * con_ref
+        good = (st is not None and st.contrast > min_con * con_ref
                 and 0.7 < st.width / wid_ref < 1.35
                 and abs((st.c - p) @ nrm) < 0.3 * wid_ref)     # no sideways jump
         if not good:
@@ -598,7 +603,7 @@ def measure_strip(image, camera, spec, step_mm: float = 0.5, look: str | None = 
     if band:        # rims lost (e.g. along a grid line): follow the lightened band instead
         L = lightening(img, w_exp, line_mask=grid_line_mask(img, camera, w_exp))
         stations = _march(L, start, t0, w_exp, step_mm / mmpp, "box", 1.1 * free_px,
-                          max_miss=6, tan_k=9)
+                          max_miss=6, tan_k=9, min_con=_BAND_MIN_CON)
         con = np.array([s.contrast for s in stations])
         while len(stations) > 12 and stations[-1].contrast < 0.6 * np.median(con):
             stations.pop()

@@ -83,6 +83,9 @@ class TipTracker:
         self.station_step = 1.0
         #: largest tip move along the strip between frames, px (larger: rejected)
         self.max_along_px = 0.5 * self.w
+        #: translucent: first-frame clamp-to-tip distance, px (an inextensible
+        #: hanging strip keeps it; a tip drifting along the strip is rejected)
+        self.reach0 = float(np.hypot(*(m.tip_px - m.origin_px)))
 
     def _setup_stations(self, m, stations_mm):
         if not stations_mm:
@@ -220,10 +223,33 @@ class TipTracker:
         if np.hypot(*(r[0] - pred)) > 0.2 * self.w:   # prediction was off: re-centre once
             r = self._locate(image, r[0], r[1]) or r
         tip, t, q = r
+        if self.look != "opaque":
+            return self._accept_translucent(image, tip, t, q, pred)
         if abs((tip - s.tip) @ s.t) > self.max_along_px:
             # a hanging tip moves sideways; a jump along the strip is a false end edge
             s.vel = np.zeros(2)
             s.tip = s.tip + ((tip - s.tip) @ np.array([-s.t[1], s.t[0]])) * np.array([-s.t[1], s.t[0]])
+            return np.full(2, np.nan), 0.0, self._stations_at(image)
+        s.vel, s.tip, s.t = tip - s.tip, tip, t
+        return tip, q, self._stations_at(image)
+
+
+    def _accept_translucent(self, image, tip, t, q, pred):
+        """Accept a translucent tip unless it is off the first frame's clamp-to-tip
+        distance (a false end: the state follows its direction at that distance,
+        the frame is NaN) or far from the prediction (another feature)."""
+        s = self.state
+        rel = tip - self.first.origin_px
+        dist = float(np.hypot(*rel))
+        if np.hypot(*(tip - pred)) > 1.5 * self.w and abs(dist - self.reach0) <= self.max_along_px:
+            s.vel = np.zeros(2)
+            return np.full(2, np.nan), 0.0, self._stations_at(image)
+        if abs(dist - self.reach0) > self.max_along_px:
+            fixed = self.first.origin_px + self.reach0 * rel / dist
+            if np.hypot(*(fixed - pred)) <= 1.5 * self.w:
+                s.vel, s.tip = fixed - s.tip, fixed
+            else:
+                s.vel = np.zeros(2)
             return np.full(2, np.nan), 0.0, self._stations_at(image)
         s.vel, s.tip, s.t = tip - s.tip, tip, t
         return tip, q, self._stations_at(image)
