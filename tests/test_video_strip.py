@@ -128,3 +128,28 @@ def test_centerline_over_seeds_and_noise(tmp_path, seed, noise, fname, bound):
     m = measure_strip(img, calibrate_grid(img), spec)
     d = _normal_distance(m.centerline_mm, truth.centerlines_mm[0])
     assert np.sqrt(np.mean(d ** 2)) <= bound
+
+
+@pytest.mark.parametrize("size", [(800, 450), (1280, 720)])
+def test_translucent_hanging_along_grid_line(tmp_path, size):
+    """Ecoflex decay frame: the strip straddles the u = 0 major line (default decay scene);
+    the whole free length is followed and the tip lands on the truth."""
+    from matcal.synth import render_decay
+    from matcal.video.io import open_media
+    spec = load_specimen(SPECIMENS / "ecoflex30_decay63.toml")
+    L = spec.geometry.free_length_mm
+    s = np.linspace(0, L, 120)
+    x = 5.0 * (1 - np.cos(np.pi * s / (2 * L)))           # bent, tip 5 mm aside
+    th = np.arctan(np.gradient(x, s))
+    ds = np.diff(s, prepend=0.0)
+    c = np.column_stack([np.cumsum(np.sin(th) * ds), -np.cumsum(np.cos(th) * ds)])
+    c -= c[0]
+    t = np.arange(0, 0.05, 1 / 1200)                      # a few static frames
+    out = tmp_path / "eco.mp4"                            # lossy, as filmed
+    cam = default_camera(spec, width_px=size[0], height_px=size[1])
+    truth = render_decay(spec, t, np.repeat(c[None], len(t), axis=0), out, fps=60.0, camera=cam, seed=5)
+    img = next(iter(open_media(out))).image
+    m = measure_strip(img, calibrate_grid(img), spec)
+    assert m.look == "translucent"
+    assert m.s_mm[-1] == pytest.approx(L, abs=1.0)
+    assert np.hypot(*(m.tip_mm - truth.tip_mm[0])) < 0.3

@@ -17,6 +17,13 @@ Algorithm (:func:`measure_strip`)
    strip: centroids of the two rim peaks) and their midpoint is a
    centerline point. The march stops where the band fades: the tip is the
    end edge along the last tangent.
+   Translucent strip whose rims are lost before 90 % of the free length
+   (e.g. hanging along a grid line, whose edges outshine the rims): the
+   march is redone on :func:`lightening` -- the strip's lightening of the
+   paper with the grid-line pixels (:func:`grid_line_mask`, from the
+   camera model) left out -- each station centred by a box match of the
+   known thickness; the tip is :func:`tip_translucent` (band end refined
+   on the end rim) and the origin a slope-free quadratic at the clamp.
 4. Pixels -> paper mm with the :class:`~matcal.video.grid.CameraModel`, then
    the lab frame of docs/internals.md (origin at the clamp edge on the
    mid-line, x away from the clamp / lateral for a decay, y up), taking the

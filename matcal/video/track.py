@@ -16,6 +16,10 @@ Algorithm (:func:`track_tip`)
    centres and the tip is the end edge along it. Motion blur smears the band
    sideways; the band centre is still the exposure-average position. A tip
    that jumps along the strip by more than half a width is rejected.
+   A translucent strip is followed on the lightening image
+   (:func:`matcal.video.strip.lightening`, box match of the known width,
+   grid-line mask computed once) and its tip is rejected when it is off the
+   first frame's clamp-to-tip distance by more than half a width.
 4. Optional stations at fixed arc lengths are read along their first-frame
    normals (small-amplitude reading: the lateral band position at that station).
 
