@@ -33,7 +33,7 @@ SPEC85 = REPO / "data" / "specimens" / "moldstar30_decay85.toml"
 
 
 def end_to_end(duration_s: float = 8.0) -> None:
-    from matcal.cli import build_parser, main
+    from matcal.cli import main
 
     with tempfile.TemporaryDirectory() as tmp:
         video = Path(tmp) / "decay95.mp4"
@@ -44,14 +44,12 @@ def end_to_end(duration_s: float = 8.0) -> None:
         if rc != 0:
             sys.exit("rendering failed")
         print(f"rendered {duration_s:g} s video in {time.perf_counter() - t0:.1f} s (not timed)")
-        argv = ["fit-damping", str(video), "--specimen", str(SPEC95), "--E", "1e6",
-                "--out", str(Path(tmp) / "out")]
-        args = build_parser().parse_args(argv)
-        args.argv = ["matcal", *argv]
+        from matcal.pipeline import calibrate_damping, write_calibration
         t0, c0 = time.perf_counter(), time.process_time()
-        args.func(args)
+        res = calibrate_damping([video], [SPEC95], E=1e6)
+        write_calibration(res.record, Path(tmp) / "out")
         total, cpu = time.perf_counter() - t0, time.process_time() - c0
-        times = dict(getattr(args, "times", {}))
+        times = dict(res.times)
         rec = json.loads((Path(tmp) / "out" / "calibration.json").read_text())
     rest = total - sum(times.values())
     print(f"fit-damping end to end: {total:.1f} s wall, {cpu:.1f} s CPU of this process "

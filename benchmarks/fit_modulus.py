@@ -40,14 +40,16 @@ def _render(name, *extra, E=1.0e6):
     return p
 
 
-def _run(media, *extra):
-    from matcal.cli import main
+def _run(media, n_frames=8):
+    """fit-modulus end to end (pipeline + record + report written): (0, wall s, record)."""
+    from matcal.pipeline import calibrate_modulus, write_calibration
     out = Path(tempfile.mkdtemp(prefix="fm-", dir=BENCH))
     t0 = time.perf_counter()
-    rc = main(["fit-modulus", str(media), "--specimen", str(SAG), "--out", str(out), *extra])
+    res = calibrate_modulus(media, SAG, n_frames=n_frames)
+    write_calibration(res.record, out, frame_image=res.frame_image, force=True)
     wall = time.perf_counter() - t0
-    rec = json.loads((out / "calibration.json").read_text()) if rc == 0 else None
-    return rc, wall, rec
+    rec = json.loads((out / "calibration.json").read_text())
+    return 0, wall, rec
 
 
 def _shares(label, wall, rec, E_true):
@@ -80,7 +82,7 @@ def creep():
     """A sag video with the renderer's creep (tangent angles x (1 + 0.01 t)), 6 frames jointly."""
     p = _render("creep_4s_10fps.mp4", "--size", "640x360", "--duration", "4", "--fps", "10",
                 "--effect", "creep=0.01")
-    rc, wall, rec = _run(p, "--frames", "6")
+    rc, wall, rec = _run(p, n_frames=6)
     d = rec["diagnosis"]
     t = rec["timing_s"]
     eff = "; ".join(f"{e['name']} {e['value']:.4g} +- {e['stderr']:.2g} {e['unit']} (dBIC "

@@ -1,6 +1,7 @@
 """``matcal demo``: the main job, end to end, on the bundled data.
 
-It runs the released commands exactly as a user would type them:
+It runs the released pipelines (:mod:`matcal.pipeline`) with the settings of
+the commands a user would type (it prints them):
 
 1. ``matcal fit-modulus`` on the bundled Mold Star 30 sag photo,
 2. ``matcal fit-damping`` on the two bundled Mold Star 30 decay videos
@@ -36,21 +37,36 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-def _steps(data: Path, out: Path, force: bool) -> list[tuple[str, list[str]]]:
+def _steps(data: Path, out: Path, force: bool) -> list[tuple[str, list[str], object]]:
+    """(what, equivalent command line, call) per step; each call returns its record path."""
+    from ..pipeline import calibrate_damping, calibrate_modulus, claim_calibration, write_calibration
+
     spec = data / "specimens"
     f = ["--force"] if force else []
-    return [
-        ("Young's modulus from the sag photo",
-         ["fit-modulus", str(data / "moldstar30_sag.jpg"),
-          "--specimen", str(spec / "moldstar30_sag.toml"),
-          "--out", str(out / "moldstar30-modulus"), *f]),
-        ("damping from two decay videos (95 mm and 85 mm free length)",
-         ["fit-damping", str(data / "moldstar30_decay95.mp4"), str(data / "moldstar30_decay85.mp4"),
-          "--specimen", str(spec / "moldstar30_decay95.toml"),
-          "--specimen", str(spec / "moldstar30_decay85.toml"),
-          "--modulus", str(out / "moldstar30-modulus" / "calibration.json"),
-          "--model", "rayleigh", "--out", str(out / "moldstar30-damping"), *f]),
-    ]
+    sag, sag_spec = data / "moldstar30_sag.jpg", spec / "moldstar30_sag.toml"
+    decays = [data / "moldstar30_decay95.mp4", data / "moldstar30_decay85.mp4"]
+    decay_specs = [spec / "moldstar30_decay95.toml", spec / "moldstar30_decay85.toml"]
+    mod_out, dam_out = out / "moldstar30-modulus", out / "moldstar30-damping"
+    mod_argv = ["fit-modulus", str(sag), "--specimen", str(sag_spec), "--out", str(mod_out), *f]
+    dam_argv = ["fit-damping", *map(str, decays),
+                "--specimen", str(decay_specs[0]), "--specimen", str(decay_specs[1]),
+                "--modulus", str(mod_out / "calibration.json"),
+                "--model", "rayleigh", "--out", str(dam_out), *f]
+
+    def modulus():
+        claim_calibration(mod_out, force)
+        res = calibrate_modulus(sag, sag_spec, command="matcal " + " ".join(mod_argv))
+        return write_calibration(res.record, mod_out, frame_image=res.frame_image, force=force)
+
+    def damping():
+        claim_calibration(dam_out, force)
+        res = calibrate_damping(decays, decay_specs, model="rayleigh",
+                                modulus=mod_out / "calibration.json",
+                                command="matcal " + " ".join(dam_argv))
+        return write_calibration(res.record, dam_out, force=force)
+
+    return [("Young's modulus from the sag photo", mod_argv, modulus),
+            ("damping from two decay videos (95 mm and 85 mm free length)", dam_argv, damping)]
 
 
 def _truth(media: Path) -> dict:
@@ -72,23 +88,16 @@ def _fmt_param(rec: dict, name: str) -> str:
 
 
 def run(args) -> int:
-    from . import build_parser
-
     data = Path(args.data) if args.data else bundled_data_dir()
     out = Path(args.out)
     if not (data / "specimens").is_dir():
         raise InputError(f"bundled data not found in {data} (use --data DIR)")
-    parser = build_parser()
     t_all = time.perf_counter()
-    for i, (what, argv) in enumerate(_steps(data, out, args.force), 1):
-        sys.stderr.write(f"[{i}/2] {what}: matcal {' '.join(argv)}\n")
+    steps = _steps(data, out, args.force)
+    for i, (what, argv, call) in enumerate(steps, 1):
+        sys.stderr.write(f"[{i}/{len(steps)}] {what}: matcal {' '.join(argv)}\n")
         t0 = time.perf_counter()
-        sub_args = parser.parse_args(argv)
-        sub_args.argv = ["matcal", *argv]
-        sub_args.debug = args.debug
-        rc = int(sub_args.func(sub_args) or 0)
-        if rc:
-            return rc
+        call()
         sys.stderr.write(f"      done in {time.perf_counter() - t0:.1f} s\n")
     _summary(data, out)
     sys.stdout.write(f"demo finished in {time.perf_counter() - t_all:.1f} s; "

@@ -56,9 +56,9 @@ def register(sub) -> None:
 
 
 def run_fin(args) -> int:
-    from ..fsi.cases.fin import run, solid_from_record
+    from ..pipeline import check_fin, run_fin as run
 
-    solid_from_record(args.calibration)  # a bad record fails here, before any output
+    check_fin(args.calibration)  # a bad record fails here, before any output
 
     def progress(info, tip):
         sys.stderr.write(f"matcal fsi fin: t = {info.t:.4f} s, {info.iterations} iterations, "
@@ -74,10 +74,11 @@ def run_fin(args) -> int:
 
 
 def run_bell(args) -> int:
-    from ..fsi.cases.bell import default_margin_calibration, run, solids_from_records
+    from ..fsi.cases.bell import default_margin_calibration
+    from ..pipeline import check_bell, run_bell as run
 
     margin = args.margin_calibration or default_margin_calibration()
-    solids_from_records(args.calibration, margin)  # a bad record fails here, before any output
+    check_bell(args.calibration, margin)  # a bad record fails here, before any output
 
     def progress(info, fz, margin_mm):
         sys.stderr.write(f"matcal fsi bell: t = {info.t:.4f} s, {info.iterations} iterations, "
@@ -88,7 +89,7 @@ def run_bell(args) -> int:
     sys.stderr.write(f"matcal fsi bell: {args.resolution} resolution, {args.cycles} cycle(s), margin "
                      f"material from {margin} -> {args.out}\n")
     res = run(args.calibration, cycles=args.cycles, resolution=args.resolution, out_dir=args.out,
-              force=args.force, progress=progress, margin_calibration=margin)
+              force=args.force, progress=progress, margin_record=margin)
     sys.stderr.write(f"matcal fsi bell: done, {res.n_steps} steps, {res.n_dofs} dofs, "
                      f"{float(res.wall_s.sum()):.0f} s; outputs in {res.out_dir}\n")
     return 0

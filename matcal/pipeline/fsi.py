@@ -1,0 +1,88 @@
+"""Calibration record -> FSI run (the ``fsi fin`` / ``fsi bell`` pipelines).
+
+The FSI cases write their time series while they run (a run that stops
+keeps valid files), so these calls take the output directory; they return
+the case's in-memory result (:class:`matcal.fsi.cases.fin.FinResult`,
+:class:`matcal.fsi.cases.bell.BellResult`). A bad record fails before any
+output is made.
+"""
+from __future__ import annotations
+
+__all__ = ["run_fin", "run_bell", "check_fin", "check_bell"]
+
+
+def check_fin(record) -> None:
+    """Fail (InputError) on a record the fin cannot use, before any output."""
+    from ..fsi.cases.fin import solid_from_record
+
+    solid_from_record(record)
+
+
+def check_bell(record, margin_record=None) -> None:
+    """Fail (InputError) on records the bell cannot use, before any output."""
+    from ..fsi.cases.bell import solids_from_records
+
+    solids_from_records(record, margin_record)
+
+
+def run_fin(record, *, out_dir, cycles: float = 1, resolution="coarse", force: bool = False,
+            setup=None, progress=None):
+    """Run the fin case with the material of ``record`` (path or dict).
+
+    Parameters
+    ----------
+    record : str, Path or dict
+        Calibration record (E, Poisson ratio, density, damping).
+    out_dir : str or Path
+        Where the case writes tip.csv, forces.csv, PNGs, VTK, MP4.
+    cycles : float
+        Servo periods (> 0).
+    resolution : {"coarse", "medium", "fine"} or dict
+    setup : matcal.fsi.cases.fin.FinSetup, optional
+        Gait (amplitude, period), fluid, geometry (default: the thesis' fin).
+    progress : callable, optional
+        ``progress(step_info, tip_mm)`` after every step.
+
+    Returns
+    -------
+    FinResult
+    """
+    from ..fsi.cases import fin
+
+    check_fin(record)
+    return fin.run(record, cycles=cycles, resolution=resolution, out_dir=out_dir, force=force,
+                   setup=setup if setup is not None else fin.FinSetup(), progress=progress)
+
+
+def run_bell(record, *, out_dir, margin_record=None, cycles: float = 1, resolution="coarse",
+             force: bool = False, setup=None, progress=None, max_steps: int | None = None):
+    """Run the bell case: centre material from ``record``, margin from ``margin_record``.
+
+    Parameters
+    ----------
+    record : str, Path or dict
+        Calibration record of the centre material (Mold Star 30).
+    out_dir : str or Path
+    margin_record : str, Path or dict, optional
+        Margin material (default: the bundled Ecoflex 30 record).
+    cycles : float
+        Gait cycles (> 0).
+    resolution : {"coarse", "medium", "fine"} or dict
+    setup : matcal.fsi.cases.bell.BellSetup, optional
+        Gait (period, stroke, phases), geometry, fluid.
+    progress : callable, optional
+        ``progress(step_info, fz_N, margin_mm)`` after every step.
+    max_steps : int, optional
+        Stop after this many steps (short checks).
+
+    Returns
+    -------
+    BellResult
+    """
+    from ..fsi.cases import bell
+
+    margin = margin_record if margin_record is not None else bell.default_margin_calibration()
+    check_bell(record, margin)
+    return bell.run(record, cycles=cycles, resolution=resolution, out_dir=out_dir, force=force,
+                    progress=progress, margin_calibration=margin,
+                    setup=setup if setup is not None else bell.BellSetup(), max_steps=max_steps)

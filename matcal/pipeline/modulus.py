@@ -1,0 +1,205 @@
+"""Sag photo or video -> calibration record holding E (the ``fit-modulus`` pipeline).
+
+Frames -> graph-paper camera model (first frame) -> strip centerline per
+frame -> joint normal-distance fit of E against the finite-element strip ->
+diagnosis (optional) -> an in-memory calibration record. Nothing is written
+here: :func:`matcal.pipeline.write_calibration` writes a result.
+"""
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+
+__all__ = ["ModulusResult", "calibrate_modulus", "fit_media", "RESOLUTION_PX", "END_PX"]
+
+log = logging.getLogger(__name__)
+
+#: the smallest noise floor the diagnosis believes: systematic sub-pixel edge error
+#: of compressed video (0.1 px); residual structure below it is not reported.
+RESOLUTION_PX = 0.1
+#: accuracy of the strip's ends along the strip (tip face, clamp edge), px: an order worse
+#: than its edges across the strip; weights the tangential end terms of the fit.
+END_PX = 1.0
+
+
+@dataclass(frozen=True)
+class ModulusResult:
+    """What :func:`calibrate_modulus` found (nothing written yet).
+
+    Attributes
+    ----------
+    record : dict            the calibration record (validated when written)
+    frame_image : (h, w, 3) uint8 ndarray   first measured frame (BGR), for the overlay
+    fit : FitResult          the final fit (after the diagnosis' extensions)
+    diagnosis : Diagnosis or None
+    times : dict             seconds spent in decode / grid / strip / fit / diagnose
+    """
+
+    record: dict
+    frame_image: np.ndarray
+    fit: object
+    diagnosis: object = None
+    times: dict = field(default_factory=dict)
+
+
+def _say(progress, msg: str) -> None:
+    if progress is not None:
+        progress(msg)
+    else:
+        log.info(msg)
+
+
+def _measure(media: str, spec, n_frames: int, times: dict, progress=None):
+    """Camera model from the first frame, centerlines of up to ``n_frames`` frames."""
+    from ..video.grid import calibrate_grid
+    from ..video.io import open_media
+    from ..video.strip import measure_strip
+
+    t0 = time.perf_counter()
+    reader = open_media(media)
+    total = max(int(reader.n_frames), 1)
+    want = set(np.unique(np.linspace(0, total - 1, max(1, min(n_frames, total))).round().astype(int)))
+    cam, meas, frame0, decode = None, [], None, 0.0
+    for fr in reader:
+        if fr.index not in want:
+            continue
+        decode += time.perf_counter() - t0
+        if cam is None:
+            _say(progress, "calibrating the camera on the graph paper ...")
+            t1 = time.perf_counter()
+            cam = calibrate_grid(fr.image, pitch_mm=spec.setup.grid_pitch_mm)
+            times["grid"] = time.perf_counter() - t1
+            frame0 = fr.image
+        t1 = time.perf_counter()
+        m = measure_strip(fr.image, cam, spec)
+        times["strip"] = times.get("strip", 0.0) + time.perf_counter() - t1
+        meas.append((fr.t_s, m))
+        if len(meas) > 1:
+            _say(progress, f"measured frame {len(meas)}/{len(want)}")
+        t0 = time.perf_counter()
+        if len(meas) == len(want):
+            break
+    times["decode"] = decode
+    if not meas:
+        raise InputError(f"{media}: no frame could be read")
+    return cam, meas, frame0, reader.kind
+
+
+def fit_media(media, spec, *, n_frames=8, model="solid", diagnose=True, times=None, progress=None):
+    """Measure and fit; returns (camera, measurements, frame0, problem, plain SagFit, Diagnosis|None).
+
+    ``times`` (dict) receives the seconds spent in decode / grid / strip / fit / diagnose.
+    """
+    from ..diagnose import diagnose_sag
+    from ..fit.modulus import Centerline, SagProblem
+
+    times = {} if times is None else times
+    if spec.setup.test != "sag":
+        raise InputError(f"fit-modulus needs a sag specimen (setup.test = \"sag\"), "
+                         f"got {spec.setup.test!r}")
+    cam, raw, frame0, kind = _measure(str(media), spec, n_frames, times, progress)
+    rel = cam.mm_per_px_std / cam.mm_per_px if cam.mm_per_px > 0 else 0.0
+    ms = [Centerline(m.s_mm, m.centerline_mm, m.confidence,
+                     t_s=float(t) if kind in ("video", "sequence") and len(raw) > 1 else None,
+                     scale_rel_std=float(rel)) for t, m in raw]
+    _say(progress, f"fitting E to {len(ms)} centerline(s) ...")
+    t1 = time.perf_counter()
+    prob = SagProblem(ms, spec, model=model, end_weight=RESOLUTION_PX / END_PX)
+    plain = prob.fit()
+    times["fit"] = time.perf_counter() - t1
+    times["fit_solves"] = prob.nsolve
+    diag = None
+    if diagnose:
+        _say(progress, "diagnosing the residual ...")
+        t1 = time.perf_counter()
+        diag = diagnose_sag(ms, spec, problem=prob, min_floor=RESOLUTION_PX * cam.mm_per_px)
+        times["diagnose"] = time.perf_counter() - t1
+    return cam, raw, frame0, prob, plain, diag
+
+
+def _specimen(specimen):
+    from ..specimen import Specimen, load_specimen
+
+    return specimen if isinstance(specimen, Specimen) else load_specimen(specimen)
+
+
+def check_media(media) -> Path:
+    """``media`` as a Path; InputError when it names no file (globs are left to the reader)."""
+    p = Path(media)
+    if not p.exists() and not any(ch in str(p) for ch in "*?["):
+        raise InputError(f"media not found: {p}")
+    return p
+
+
+def calibrate_modulus(media, specimen, *, n_frames: int = 8, model: str = "solid",
+                      diagnose: bool = True, command: str | None = None,
+                      progress=None) -> ModulusResult:
+    """E from a sag photo or video, as an in-memory calibration record.
+
+    Parameters
+    ----------
+    media : str or Path
+        Sag photo, video, image folder or glob.
+    specimen : str, Path or Specimen
+        The specimen (``setup.test = "sag"``).
+    n_frames : int
+        Video: frames measured, evenly spread.
+    model : {"solid", "rod"}
+        Forward model: finite-element strip or rod elastica.
+    diagnose : bool
+        Run the effect diagnosis.
+    command : str, optional
+        The command line recorded in the provenance.
+    progress : callable, optional
+        ``progress(message)`` for each step (default: logged).
+
+    Raises
+    ------
+    InputError, MeasurementError, ConvergenceError
+        One-line messages; nothing is written.
+    """
+    from ..record import build_record, camera_block, fit_lab_to_paper, sag_series
+
+    spec = _specimen(specimen)
+    media = check_media(media)
+    if n_frames < 1:
+        raise InputError(f"n_frames must be >= 1, got {n_frames}")
+    times: dict = {}
+    cam, raw, frame0, prob, plain, diag = fit_media(
+        media, spec, n_frames=n_frames, model=model, diagnose=diagnose, times=times,
+        progress=progress)
+    final = diag.after.state if diag is not None else plain
+    res = final.result
+    m0 = raw[0][1]
+    lab_to_paper = fit_lab_to_paper(m0.centerline_mm, cam.px_to_mm(m0.centerline_px))
+    floor = diag.structure_after.noise_floor if diag is not None else None
+    effects = [e.name for e in diag.effects] if diag is not None else []
+    fit_block = {"residual_rms_mm": res.rms, "n_points": final.n_points,
+                 "n_frames": len(raw), "forward_model": prob.forward.name,
+                 "warnings": [str(w) for w in res.warnings
+                              if not str(w).startswith("offset_")]}  # relative stderr of a
+    #   nuisance whose value is ~0 says nothing; its absolute stderr is in parameters
+    if floor is not None:
+        fit_block["noise_mm"] = floor
+    rec = build_record(
+        spec, "sag",
+        model={"kinematics": "large-deformation", "plane": spec.plane,
+               "material": "neo-hookean" if model == "solid" else "linear-rod",
+               "damping": None, "effects": effects},
+        parameters=res, fit=fit_block,
+        measurement={"scale_mm_per_px": cam.mm_per_px, "period_s": None,
+                     "damping_ratio": None, "scale_mm_per_px_std": cam.mm_per_px_std},
+        diagnosis=diag, inputs=[media] if media.is_file() else [],
+        command=command or f"matcal fit-modulus {media}",
+        series=sag_series(final, prob.meas[0].centerline_mm,
+                          before=diag.before.state if diag is not None else None,
+                          noise_mm=floor),
+        extras={"camera": camera_block(cam, lab_to_paper=lab_to_paper),
+                "frame_image": "frame.png", "timing_s": dict(times)})
+    return ModulusResult(rec, frame0, res, diag, times)
