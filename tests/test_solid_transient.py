@@ -96,13 +96,44 @@ def start_in_mode(system, Kmat, Kgeo, V, i=0, amp=1e-3):
     return x
 
 
-def fit_damped(t, y, w0):
-    """Least-squares fit of A exp(-sigma t) cos(wd t + phi) + c; returns (sigma, wd)."""
+def fit_damped_modes(t, y, omegas):
+    """Damped modes + offset, ``c + sum_k exp(-s_k t)(a_k cos wd_k t + b_k sin wd_k t)``.
+
+    Variable projection: for given (s_k, wd_k) the amplitudes and offset are
+    the unique linear least-squares solution, so only the decay rates and
+    frequencies are iterated, each bounded to its model mode's main lobe
+    (wd_k within +-20 % of the model's omega_k, which is also the start;
+    |s_k| <= 0.3 omega_k -- growth allowed, so an undamped decay is not pinned
+    to a bound -- started undamped). Returns (sigma (k,), wd (k,),
+    amplitude (k,)) in the units of t and y.
+    """
+    w = np.atleast_1d(np.asarray(omegas, dtype=float))
+
+    def basis(p):
+        s, wd = p[0::2], p[1::2]
+        cols = [np.ones_like(t)]
+        for sk, wk in zip(s, wd):
+            e = np.exp(-sk * t)
+            cols += [e * np.cos(wk * t), e * np.sin(wk * t)]
+        return np.column_stack(cols)
+
     def resid(p):
-        A, s, wd, ph, c = p
-        return A * np.exp(-s * t) * np.cos(wd * t + ph) + c - y
-    p = least_squares(resid, [y[0], 0.5, w0, 0.0, 0.0], x_scale="jac").x
-    return p[1], p[2]
+        B = basis(p)
+        return B @ np.linalg.lstsq(B, y, rcond=None)[0] - y
+
+    p0 = np.ravel(np.column_stack([0.0 * w, w]))
+    lo = np.ravel(np.column_stack([-0.3 * w, 0.8 * w]))
+    hi = np.ravel(np.column_stack([0.3 * w, 1.2 * w]))
+    p = least_squares(resid, p0, bounds=(lo, hi), x_scale=np.repeat(w, 2), xtol=1e-12,
+                      ftol=1e-12).x
+    c = np.linalg.lstsq(basis(p), y, rcond=None)[0]
+    return p[0::2], p[1::2], np.hypot(c[1::2], c[2::2])
+
+
+def fit_damped(t, y, w0):
+    """One damped mode + offset (see :func:`fit_damped_modes`); returns (sigma, wd)."""
+    s, wd, _ = fit_damped_modes(t, y, [w0])
+    return s[0], wd[0]
 
 
 @pytest.fixture(scope="module")
@@ -227,14 +258,9 @@ def test_damping_parameters_validated():
 
 # ---------------------------------------------------------------- the nonlinear strip
 def fit_two_modes(t, y, w1, w2):
-    """Fit two damped sinusoids + offset; returns (zeta_1, wd_1) of the first."""
-    def resid(p):
-        A, s, wd, ph, c, B, s2, wd2, ph2 = p
-        return (A * np.exp(-s * t) * np.cos(wd * t + ph) + c
-                + B * np.exp(-s2 * t) * np.cos(wd2 * t + ph2) - y)
-    p = least_squares(resid, [y[0], 0.5, w1, 0, 0, 0.1 * y[0], 1.0, w2, 0],
-                      x_scale="jac").x
-    return p[1] / np.hypot(p[1], p[2]), p[2]
+    """Two damped modes + offset (see :func:`fit_damped_modes`); returns (zeta_1, wd_1)."""
+    s, wd, _ = fit_damped_modes(t, y, [w1, w2])
+    return s[0] / np.hypot(s[0], wd[0]), wd[0]
 
 
 @pytest.fixture(scope="module")
@@ -391,32 +417,48 @@ def test_modal_pull_is_the_mode_shape(ecoflex63, mode):
         assert dec.pull_N > 0
 
 
-def _two_mode_amplitudes(t, y, w1, w2, z1, z2):
-    """Least-squares amplitudes of two damped modes (frequencies/zetas fitted too)."""
-    def resid(p):
-        c, s1, f1, a1, b1, s2, f2, a2, b2 = p
-        return (c + np.exp(-s1 * t) * (a1 * np.cos(f1 * t) + b1 * np.sin(f1 * t))
-                + np.exp(-s2 * t) * (a2 * np.cos(f2 * t) + b2 * np.sin(f2 * t)) - y)
-    p = least_squares(resid, [y.mean(), z1 * w1, w1, y[0] - y.mean(), 0.0, z2 * w2, w2, 0.0,
-                              0.0], x_scale="jac").x
-    return np.hypot(p[3], p[4]), np.hypot(p[7], p[8])
+def modal_coordinates(dec, modes):
+    """Modal coordinates of a decay's mid-line motion, (nc, k) ndarray, mm.
+
+    The displacement from the gravity equilibrium, d(s, t), is projected on the
+    model's mid-line mode shapes phi_k(s) with the strip's line mass (uniform
+    rho A ds: the mass inner product of a slender strip): q = G^-1 b with
+    G_jk = int phi_j . phi_k ds and b_k = int phi_k . d ds. Linear and unique
+    (G is well conditioned: the modes are mass-orthogonal).
+
+    Returns
+    -------
+    q : (nc, k) ndarray, mm per mm of shape (shapes_mm are 1 mm at their largest)
+    off : float, largest off-diagonal of G normalised by its diagonal
+    """
+    from scipy.integrate import trapezoid
+    phi, s = modes.shapes_mm, dec.s_mm                       # (k, n, 2), (n,)
+    d = dec.centerlines_mm - dec.static.centerline_mm        # (nc, n, 2)
+    G = trapezoid(np.einsum("jnc,knc->jkn", phi, phi), s, axis=-1)
+    b = trapezoid(np.einsum("tnc,knc->tkn", d, phi), s, axis=-1)
+    dg = np.sqrt(np.diag(G))
+    off = np.abs(G / np.outer(dg, dg) - np.eye(len(G))).max()
+    return np.linalg.solve(G, b.T).T, off
 
 
 def test_modal_release_excites_one_mode_tip_pull_two(ecoflex63):
-    """An 8 mm tip pull of the hanging Ecoflex strip leaves >5 % of the swing in mode 2;
-    the inertia-shaped (mode 1) pull < 1 % (mode amplitudes from an independent 2-mode fit)."""
-    from matcal.solid.damping import modal_damping_ratio
+    """An 8 mm tip pull of the hanging Ecoflex strip leaves >5 % of the tip swing in mode 2
+    (measured 15 %); the inertia-shaped (mode 1) pull < 1 % (measured 0.3 %). Mode amplitudes
+    are the largest modal coordinates over the run (mass projection on 3 mode shapes) times
+    each shape's lateral tip value."""
     from matcal.solid.transient import simulate_decay
     model, modes = ecoflex63
     kv = KelvinVoigt(0.002)
-    z = modal_damping_ratio(kv, modes.omega, modes.material_share)
+    tip = modes.shapes_mm[:, -1, 0]
     ratio = {}
     for rm in (None, 0):
         dec = simulate_decay(model, 72e3, kv, release_mm=8.0, duration_s=2.5 * modes.periods_s[0],
-                             steps_per_period=32, release_mode=rm)
-        a1, a2 = _two_mode_amplitudes(dec.t_s, dec.tip_mm[:, 0], modes.omega[0],
-                                      modes.omega[1], z[0], z[1])
-        ratio[rm] = a2 / a1
+                             steps_per_period=32, release_mode=rm, centerline_every=1)
+        q, off = modal_coordinates(dec, modes)
+        assert off < 0.01                                    # mid-line shapes ~ orthogonal
+        assert (q[0] * tip).sum() == pytest.approx(8.0, rel=0.03)  # 3 modes hold the pull
+        a = np.abs(q * tip).max(axis=0)
+        ratio[rm] = a[1] / a[0]
     assert ratio[None] > 0.05
     assert ratio[0] < 0.01
 

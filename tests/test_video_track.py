@@ -59,6 +59,21 @@ def test_trace_matches_truth(decay):
     assert df.attrs["dropped_frames"] == [] and df.attrs["duplicated_frames"] == []
 
 
+def sinusoid_start(t, x):
+    """Start (a, T, phase, c) for ``a cos(2 pi t / T + phase) + c`` from the data, not the truth.
+
+    T from the mean zero-crossing spacing; amplitude, phase and offset from the
+    linear least-squares fit of ``A cos + B sin + c`` at that T (so the
+    nonlinear fit starts in the right lobe of every parameter).
+    """
+    z = t[:-1][np.diff(np.sign(x - x.mean())) != 0]
+    T0 = 2 * np.mean(np.diff(z))
+    w = 2 * np.pi * t / T0
+    A, B, c = np.linalg.lstsq(np.column_stack([np.cos(w), np.sin(w), np.ones_like(t)]), x,
+                              rcond=None)[0]
+    return [np.hypot(A, B), T0, np.arctan2(-B, A), c]
+
+
 def test_period_recovered(decay):
     """Period of the synthetic sinusoid from the tracked trace within 0.05 %."""
     from scipy.optimize import curve_fit
@@ -68,10 +83,7 @@ def test_period_recovered(decay):
     def model(t, a, T, ph, c):
         return a * np.cos(2 * np.pi * t / T + ph) + c
 
-    # starting guess from zero crossings, not from the known answer
-    z = t[:-1][np.diff(np.sign(x - x.mean())) != 0]
-    T0 = 2 * np.mean(np.diff(z))
-    p, _ = curve_fit(model, t, x, p0=[np.ptp(x) / 2, T0, 0.0, x.mean()])
+    p, _ = curve_fit(model, t, x, p0=sinusoid_start(t, x))
     assert abs(p[1] / PERIOD_S - 1) <= 5e-4
     assert abs(p[0]) == pytest.approx(AMP_MM, rel=0.01)
 
@@ -156,7 +168,6 @@ def test_translucent_period(translucent_decay):
     def model(t, a, T, ph, c):
         return a * np.cos(2 * np.pi * t / T + ph) + c
 
-    z = t[:-1][np.diff(np.sign(x - x.mean())) != 0]
-    p, _ = curve_fit(model, t, x, p0=[np.ptp(x) / 2, 2 * np.mean(np.diff(z)), 0.0, x.mean()])
+    p, _ = curve_fit(model, t, x, p0=sinusoid_start(t, x))
     assert abs(p[1] / PERIOD_S - 1) <= 1e-3
     assert abs(p[0]) == pytest.approx(AMP_MM, rel=0.02)
