@@ -24,15 +24,16 @@ __all__ = ["register", "run", "bundled_data_dir"]
 
 
 def bundled_data_dir() -> Path:
-    """The repository's ``data/`` folder (matcal is installed from its checkout)."""
-    return Path(__file__).resolve().parents[2] / "data"
+    """The bundled ``data/`` folder (package data, see :mod:`matcal.bundled`)."""
+    from ..bundled import data_dir
+    return data_dir()
 
 
 def register(sub) -> None:
     p = sub.add_parser("demo", help="run the main job on the bundled data",
                        description=__doc__.splitlines()[0])
     p.add_argument("--out", default="out/demo", help="output directory (default out/demo)")
-    p.add_argument("--data", default=None, help="bundled data folder (default: the repo's data/)")
+    p.add_argument("--data", default=None, help="data folder (default: the bundled data)")
     p.add_argument("--force", action="store_true", help="overwrite an earlier demo's outputs")
     p.set_defaults(func=run)
 

@@ -58,8 +58,6 @@ OUTPUTS = ("forces.csv", "margin.csv", "shape.csv", "margin.png", "bell.pvd", "v
 #: Boundaries bounding the bell (the force on the body is summed over them).
 BODY = ("bell", "string", "apex")
 
-_CALIBRATIONS = Path(__file__).resolve().parents[3] / "calibrations"
-
 
 @dataclass(frozen=True)
 class BellSetup:
@@ -120,11 +118,13 @@ class BellResult:
 
 def default_margin_calibration() -> Path:
     """The bundled Ecoflex 30 record: damping record if present, else the modulus record."""
+    from ...bundled import calibrations_dir
+    root = calibrations_dir() / "ecoflex30"
     for kind in ("damping", "modulus"):
-        p = _CALIBRATIONS / "ecoflex30" / kind / "calibration.json"
+        p = root / kind / "calibration.json"
         if p.is_file():
             return p
-    raise InputError(f"no bundled Ecoflex 30 calibration under {_CALIBRATIONS / 'ecoflex30'}; "
+    raise InputError(f"no bundled Ecoflex 30 calibration under {root}; "
                      "pass --margin-calibration")
 
 
