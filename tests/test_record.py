@@ -185,7 +185,7 @@ def test_parameter_normalisation():
         value, stderr, ci95, unit = 0.2, 0.01, None, ""
     rec = decay_record(parameters={"E": 1e6, "alpha": P(), "beta": {"value": 1e-3, "stderr": 1e-4}})
     a, b, e = (rec["parameters"][k] for k in ("alpha", "beta", "E"))
-    assert a["unit"] == "1/s" and a["ci95"] == pytest.approx([0.2 - 0.0196, 0.2 + 0.0196])
+    assert a["unit"] == "1/s" and a["ci95"] == pytest.approx([0.2 - 0.0196, 0.2 + 0.0196], rel=1e-5)
     assert b["unit"] == "s"
     assert e["fixed"] is True and e["stderr"] is None and e["unit"] == "Pa"
 

@@ -79,13 +79,14 @@ def _truth(media: Path) -> dict:
 
 
 def _fmt_param(rec: dict, name: str) -> str:
-    par = rec.get("parameters", {}).get(name)
-    if not par:
+    from ..record import record_parameters
+
+    q = record_parameters(rec).get(name)
+    if q is None:
         return f"{name}: not fitted"
-    v, se, unit = par.get("value"), par.get("stderr"), par.get("unit", "")
-    if se is None:
-        return f"{name} = {v:.4g} {unit} (not identifiable from these data)"
-    return f"{name} = {v:.4g} ± {se:.2g} {unit}"
+    if q.stderr is None:
+        return f"{name} = {q.value:.4g} {q.unit} (not identifiable from these data)"
+    return f"{name} = {q.value:.4g} ± {q.stderr:.2g} {q.unit}"
 
 
 def run(args) -> int:

@@ -145,18 +145,11 @@ def modal_points(analyses: Sequence[DecayAnalysis], specimens, E: float, *,
 
 def damping_model(result: FitResult, model: str, E: float | None = None):
     """The :mod:`matcal.solid.damping` object for fitted parameters."""
-    from ..solid.damping import KelvinVoigt, Maxwell, Rayleigh
+    from ..solid.damping import from_parameters
 
-    v = result.values
-    if model == "rayleigh":
-        return Rayleigh(v.get("alpha", 0.0), v.get("beta", 0.0))
-    if model == "kelvin-voigt":
-        return KelvinVoigt(v["tau"])
-    if model == "maxwell":
-        if E is None:
-            raise InputError("Maxwell damping needs E to turn G_1 (Pa) into g = G_1 / E")
-        return Maxwell(((v["G_1"] / E, v["tau_1"]),))
-    raise InputError(f"unknown damping model {model!r}; use one of {list(DAMPING_MODELS)}")
+    if model not in DAMPING_MODELS:
+        raise InputError(f"unknown damping model {model!r}; use one of {list(DAMPING_MODELS)}")
+    return from_parameters(model, result.values, E)
 
 
 def predicted_zeta(damping, points: Sequence[ModalPoint]) -> np.ndarray:

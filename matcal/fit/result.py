@@ -44,7 +44,7 @@ import numpy as np
 
 from ..errors import ConvergenceError, InputError
 
-__all__ = ["Parameter", "BudgetTerm", "Identifiability", "FitResult",
+__all__ = ["ci95_interval", "Parameter", "BudgetTerm", "Identifiability", "FitResult",
            "least_squares_fit", "input_sensitivity", "covariance_from_jacobian",
            "BARELY_DETERMINED_REL", "STRONG_CORRELATION"]
 
@@ -352,6 +352,12 @@ def _ci_factor(dof: int) -> float:
         return 1.959963984540054
     from scipy.stats import t
     return float(t.ppf(0.975, dof))
+
+
+def ci95_interval(value: float, stderr: float, dof: int = 0) -> tuple[float, float]:
+    """The one 95 % interval rule: value -/+ factor * stderr (Student t(dof), dof <= 0: normal)."""
+    k = _ci_factor(dof) * float(stderr)
+    return float(value) - k, float(value) + k
 
 
 def _merge(old: Sequence[str], new: Sequence[str]) -> tuple:

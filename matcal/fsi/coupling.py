@@ -110,15 +110,17 @@ class StepInfo:
 
 
 def _damping_coefficients(damping):
-    """(alpha [1/s], beta-like coefficient [s] on E K_mat)."""
+    """(alpha [1/s], beta-like coefficient [s] on E K_mat) of a matcal.solid.damping object."""
+    from ..solid.damping import KelvinVoigt, Rayleigh
+
     if damping is None:
         return 0.0, 0.0
-    name = type(damping).__name__
-    if name == "Rayleigh":
+    if isinstance(damping, Rayleigh):
         return float(damping.alpha), float(damping.beta)
-    if name == "KelvinVoigt":
+    if isinstance(damping, KelvinVoigt):
         return 0.0, float(damping.tau)
-    raise InputError(f"damping model {name} is not supported by the FSI solver (use Rayleigh or KelvinVoigt)")
+    raise InputError(f"damping model {type(damping).__name__} is not supported by the FSI solver "
+                     "(use Rayleigh or KelvinVoigt)")
 
 
 @dataclass(frozen=True)

@@ -74,13 +74,12 @@ def modulus_input(E=None, modulus=None) -> tuple[float | None, float | None]:
             raise InputError(f"--E must be > 0 Pa, got {E}")
         return float(E), None
     if modulus is not None:
-        from ..record import load_record
+        from ..record import load_record, record_parameters
         rec = load_record(modulus) if isinstance(modulus, (str, Path)) else modulus
-        if "E" not in rec.get("parameters", {}):
+        E_q = record_parameters(rec).get("E")
+        if E_q is None:
             raise InputError(f"{modulus} holds no parameter E")
-        p = rec["parameters"]["E"]
-        se = p.get("stderr")
-        return float(p["value"]), (float(se) if se is not None else None)
+        return E_q.value, E_q.stderr
     return None, None
 
 
@@ -340,7 +339,9 @@ def _record(media, analyses, extras, specs, modulus, model, result, points, chec
 
 def _modulus_parameter(E: float, E_std: float | None, src: str) -> dict:
     """E as an input of the damping fit (held fixed here), so the record is self-contained."""
-    ci = None if E_std is None else [E - 1.959964 * E_std, E + 1.959964 * E_std]
+    from ..fit.result import ci95_interval
+
+    ci = None if E_std is None else list(ci95_interval(E, E_std))
     return {"value": float(E), "unit": "Pa", "stderr": E_std, "ci95": ci, "fixed": True,
             "note": f"input, not fitted here: from {src}"}
 

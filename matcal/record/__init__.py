@@ -21,8 +21,9 @@ e.g. ``calibration record: parameters.E.stderr must be a number``.
 Modules: :mod:`~matcal.record.schema` (contract constants,
 :func:`validate_record`), :mod:`~matcal.record.build` (:func:`build_record`
 and the blocks from fit results), :mod:`~matcal.record.series` (report
-arrays, camera mapping), :mod:`~matcal.record.io` (write, load,
-:func:`material_from_record`). Everything is importable from
+arrays, camera mapping), :mod:`~matcal.record.io` (write, load),
+:mod:`~matcal.record.materials` (the one record -> material/damping boundary:
+:func:`material_from_record`, :func:`record_parameters`, :func:`override_material`). Everything is importable from
 ``matcal.record`` itself.
 
 Example
@@ -37,7 +38,9 @@ True
 from __future__ import annotations
 
 from .build import build_record, fit_from_fit, parameters_from_fit, sha256_file
-from .io import RecordMaterial, load_record, material_from_record, record_to_json, write_record
+from .io import load_record, record_to_json, write_record
+from .materials import (Quantity, RecordMaterial, material_from_record, override_material,
+                        record_parameters)
 from .schema import (DAMPING_MODELS, EFFECT_NAMES, PARAMETER_UNITS, SCHEMA, SERIES_KEYS,
                      validate_record)
 from .series import (camera_block, decay_series, downsample_series, fit_lab_to_paper,
@@ -48,5 +51,5 @@ __all__ = [
     "build_record", "validate_record", "write_record", "load_record",
     "record_to_json", "sha256_file", "parameters_from_fit", "fit_from_fit",
     "decay_series", "sag_series", "modal_series", "fit_lab_to_paper", "camera_block", "downsample_series",
-    "RecordMaterial", "material_from_record",
+    "RecordMaterial", "material_from_record", "Quantity", "record_parameters", "override_material",
 ]

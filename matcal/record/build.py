@@ -48,7 +48,7 @@ def build_record(specimen: Specimen | Mapping | Iterable | None, test: str, mode
         ``FitResult.to_record_parameters()`` returns), or ``name -> object``
         with ``.value/.stderr/.ci95/.unit`` attributes, or ``name -> float``
         (a fixed, not fitted, value: stored with ``"fixed": true``). A missing
-        ``ci95`` is ``value -/+ 1.96 stderr``; a missing unit is taken from
+        ``ci95`` is ``value -/+ 1.96 stderr`` (:func:`matcal.fit.result.ci95_interval`); a missing unit is taken from
         :data:`PARAMETER_UNITS`. A ``FitResult`` itself is accepted too
         (:func:`parameters_from_fit`: adds budget and identifiability). Extra
         keys per parameter are kept; the report reads ``budget``
@@ -203,7 +203,8 @@ def _parameter_block(name, p) -> dict:
         out["unit"] = expected_unit(str(name)) or out.get("unit") or ""
     if out.get("ci95") is None and isinstance(out.get("stderr"), numbers.Real) \
             and isinstance(out.get("value"), numbers.Real):
-        out["ci95"] = [out["value"] - 1.96 * out["stderr"], out["value"] + 1.96 * out["stderr"]]
+        from ..fit.result import ci95_interval
+        out["ci95"] = list(ci95_interval(out["value"], out["stderr"]))
     return out
 
 

@@ -4,17 +4,18 @@
 (never over an existing file without ``force``), :func:`load_record` reads
 and validates one with one-line errors naming the file and the key,
 :func:`record_to_json` is the text written (indented blocks, one line per
-``series`` array), and :func:`material_from_record` gives the E, Poisson
-ratio, density and damping parameters the FSI cases need.
+``series`` array). :func:`material_from_record` (the material boundary,
+:mod:`matcal.record.materials`) is re-exported here.
 """
 from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Mapping, NamedTuple
+from typing import Mapping
 
 from ..atomic import atomic_write_text, check_writable
 from ..errors import InputError
+from .materials import RecordMaterial, material_from_record  # noqa: F401 (re-exported)
 from .schema import validate_record
 
 __all__ = ["record_to_json", "write_record", "load_record", "RecordMaterial",
@@ -72,43 +73,3 @@ def load_record(path: str | Path) -> dict:
         return validate_record(rec)
     except InputError as exc:
         raise InputError(f"{p}: {exc}") from None
-
-
-class RecordMaterial(NamedTuple):
-    """What a simulation needs from a record (unpacks as ``E, nu, rho, damping``).
-
-    ``damping`` is ``None`` or ``{"model": "rayleigh", "alpha": .., "beta": ..}``
-    (``"kelvin-voigt"``: ``tau``; ``"maxwell"``: ``G_i``/``tau_i``), SI units.
-    """
-
-    E: float
-    nu: float
-    rho: float
-    damping: dict | None
-
-
-def material_from_record(rec: Mapping) -> RecordMaterial:
-    """E (Pa), Poisson ratio, density (kg/m^3) and damping parameters of a record.
-
-    Raises
-    ------
-    InputError
-        The record has no specimen (measurement only) or no parameter E.
-    """
-    validate_record(rec)
-    if rec["specimen"] is None:
-        raise InputError("calibration record has no specimen (measurement only): "
-                         "no material to simulate")
-    if "E" not in rec["parameters"]:
-        raise InputError("calibration record has no parameters.E")
-    mat = rec["specimen"]["material"]
-    model = rec["model"]["damping"]
-    damping = None
-    if model is not None:
-        names = {"rayleigh": lambda n: n in ("alpha", "beta"),
-                 "kelvin-voigt": lambda n: n == "tau",
-                 "maxwell": lambda n: n.startswith(("G_", "tau_"))}[model]
-        damping = {"model": model}
-        damping.update({n: float(p["value"]) for n, p in rec["parameters"].items() if names(n)})
-    return RecordMaterial(float(rec["parameters"]["E"]["value"]), float(mat["poisson"]),
-                          float(mat["density_kg_m3"]), damping)

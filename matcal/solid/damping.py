@@ -43,7 +43,8 @@ import scipy.sparse.linalg as spla
 
 from ..errors import InputError
 
-__all__ = ["Rayleigh", "KelvinVoigt", "Maxwell", "DampingModel", "parse_maxwell",
+__all__ = ["Rayleigh", "KelvinVoigt", "Maxwell", "DampingModel", "parse_maxwell", "from_parameters",
+           "DAMPING_PARAMETERS",
            "complex_modulus_ratio", "complex_modal_frequency", "modal_damping_ratio",
            "MaterialRate", "ViscousOperators", "MaxwellBranches"]
 
@@ -116,6 +117,46 @@ class Maxwell:
         for g, t in self.branches:
             out = out + g * 1j * t / (1.0 + 1j * np.asarray(omega) * t) ** 2
         return out
+
+
+#: record/fit parameter names of each damping model (Maxwell: branch i as G_i, tau_i)
+DAMPING_PARAMETERS = {"rayleigh": ("alpha", "beta"), "kelvin-voigt": ("tau",),
+                      "maxwell": ("G_i", "tau_i")}
+
+
+def from_parameters(model: str | None, values, E: float | None = None):
+    """The damping object of named parameters -- the one conversion of alpha/beta/tau/Maxwell.
+
+    Parameters
+    ----------
+    model : {"rayleigh", "kelvin-voigt", "maxwell"} or None
+    values : mapping name -> float
+        ``alpha`` (1/s), ``beta`` (s); ``tau`` (s); ``G_i`` (Pa) and ``tau_i`` (s) per branch i.
+        A missing Rayleigh coefficient is 0.
+    E : float, Pa
+        Long-term modulus (Maxwell only: ``g_i = G_i / E``).
+
+    Returns
+    -------
+    Rayleigh, KelvinVoigt, Maxwell or None (``model`` None).
+    """
+    if model is None:
+        return None
+    if model == "rayleigh":
+        return Rayleigh(float(values.get("alpha", 0.0)), float(values.get("beta", 0.0)))
+    if model == "kelvin-voigt":
+        if "tau" not in values:
+            raise InputError("Kelvin-Voigt damping needs tau (s)")
+        return KelvinVoigt(float(values["tau"]))
+    if model == "maxwell":
+        idx = sorted(int(k[2:]) for k in values
+                     if k.startswith("G_") and k[2:].isdigit() and f"tau_{k[2:]}" in values)
+        if not idx:
+            raise InputError("Maxwell damping needs branches G_i (Pa) / tau_i (s)")
+        if E is None or not E > 0:
+            raise InputError("Maxwell damping needs E to turn G_i (Pa) into g = G_i / E")
+        return Maxwell(tuple((float(values[f"G_{i}"]) / E, float(values[f"tau_{i}"])) for i in idx))
+    raise InputError(f"unknown damping model {model!r}; use one of {list(DAMPING_PARAMETERS)}")
 
 
 DampingModel = Union[Rayleigh, KelvinVoigt, Maxwell, None]

@@ -125,26 +125,15 @@ def solid_from_record(record) -> SolidProperties:
         FSI does not support.
     """
     from ...record import load_record, material_from_record
-    from ...solid.damping import KelvinVoigt, Rayleigh
+    from ...solid.damping import Maxwell
 
     rec = load_record(record) if isinstance(record, (str, Path)) else record
     mat = material_from_record(rec)
-    law = (rec.get("model") or {}).get("material") or "neo-hookean"
-    if law not in ("neo-hookean", "svk"):
-        law = "neo-hookean"
-    damping = None
-    if mat.damping:
-        model = mat.damping["model"]
-        if model == "rayleigh":
-            damping = Rayleigh(mat.damping.get("alpha", 0.0), mat.damping.get("beta", 0.0))
-        elif model == "kelvin-voigt":
-            damping = KelvinVoigt(mat.damping["tau"])
-        else:
-            raise InputError(f"calibration record: damping model {model!r} is not supported by the fin "
-                             "FSI (use a rayleigh or kelvin-voigt record)")
-    if not (mat.E > 0 and 0 < mat.rho and -1 < mat.nu < 0.5):
-        raise InputError(f"calibration record: unusable material E={mat.E} nu={mat.nu} rho={mat.rho}")
-    return SolidProperties(E=mat.E, nu=mat.nu, rho=mat.rho, material=law, plane="strain", damping=damping)
+    if isinstance(mat.damping_model, Maxwell):
+        raise InputError("calibration record: damping model 'maxwell' is not supported by the FSI "
+                         "(use a rayleigh or kelvin-voigt record)")
+    return SolidProperties(E=mat.E, nu=mat.nu, rho=mat.rho, material=mat.fsi_law, plane="strain",
+                           damping=mat.damping_model)
 
 
 def build(solid: SolidProperties, resolution: str = "coarse", setup: FinSetup = FinSetup()):
