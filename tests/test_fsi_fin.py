@@ -90,3 +90,18 @@ def test_cli_bad_record_one_line(tmp_path, capsys):
 def test_cli_missing_record(tmp_path, capsys):
     code = main(["fsi", "fin", "--calibration", str(tmp_path / "none.json"), "--out", str(tmp_path)])
     assert code != 0 and "not found" in capsys.readouterr().err
+
+
+def test_stopped_pipeline_run_keeps_partial_and_reruns(tmp_path):
+    """Through matcal.pipeline (what the CLI runs): the outputs of a run that stops stay in
+    DIR/.matcal-partial (valid CSV up to the stop), DIR gets none, and the same command runs
+    again (it is not refused as 'already exists')."""
+    from matcal.pipeline import run_fin
+    strict = fin.FinSetup(**{**SMALL.__dict__, "guard": 0.99999})
+    out = tmp_path / "fin"
+    for _ in range(2):
+        with pytest.raises(ConvergenceError, match=r"kept in .*\.matcal-partial"):
+            run_fin(_record(), cycles=0.1, resolution=TINY, out_dir=out, setup=strict)
+        rows = list(csv.reader(open(out / ".matcal-partial" / "tip.csv")))
+        assert rows[0] == ["t_s", "x_mm", "y_mm"] and all(len(r) == 3 for r in rows)
+        assert sorted(p.name for p in out.iterdir()) == [".matcal-partial"]

@@ -6,6 +6,11 @@ This package is the only place that talks to the terminal; library code logs.
 
 Errors: a :class:`matcal.errors.MatcalError` becomes one line on stderr
 (``matcal: error: ...``) and a non-zero exit; ``--debug`` shows tracebacks.
+
+Output paths are checked before any command runs (:func:`check_outputs`):
+``--out`` is a directory unless the command sets ``out_kind`` (``"file"``,
+or ``"media"``: a file with a suffix, a frames directory without one),
+``--json`` is a file.
 """
 from __future__ import annotations
 
@@ -13,11 +18,12 @@ import argparse
 import importlib
 import logging
 import sys
+from pathlib import Path
 
 from .. import __version__
 from ..errors import MatcalError
 
-__all__ = ["main", "build_parser"]
+__all__ = ["main", "build_parser", "check_outputs"]
 
 #: command-group modules, in help order; a missing one is skipped.
 GROUPS = ("simulate", "synth", "fit_modulus", "fit_damping", "plan", "report", "fsi", "demo")
@@ -48,6 +54,19 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def check_outputs(args) -> None:
+    """Fail (InputError, one line) on an ``--out`` / ``--json`` that cannot be written, before work."""
+    from ..atomic import check_output_path
+
+    if getattr(args, "out", None):
+        kind = getattr(args, "out_kind", "dir")
+        if kind == "media":
+            kind = "file" if Path(args.out).suffix else "dir"
+        check_output_path(args.out, kind, "--out")
+    if getattr(args, "json", None):
+        check_output_path(args.json, "file", "--json")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -58,6 +77,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     args.argv = list(sys.argv if argv is None else ["matcal", *argv])
     try:
+        check_outputs(args)
         return int(args.func(args) or 0)
     except MatcalError as exc:
         if args.debug:

@@ -1,20 +1,79 @@
-"""``matcal fsi fin|bell --calibration CAL.json [--cycles N] [--resolution R] --out DIR``: FSI cases."""
+"""``matcal fsi fin|bell --calibration CAL.json [--cycles N | --t-end S] [--resolution R] --out DIR``.
+
+Progress: one line per time step on stderr (step k/N, simulated time, ETA).
+Outputs are written into ``DIR/.matcal-partial`` while the run goes and moved
+into ``DIR`` when it completes; a stopped run leaves them there for a look and
+does not block the next run.
+"""
 from __future__ import annotations
 
+import argparse
+import contextlib
+import math
 import sys
+import time
+from pathlib import Path
 
-__all__ = ["register", "run_fin", "run_bell"]
+__all__ = ["register", "run_fin", "run_bell", "positive_float", "format_duration", "Progress"]
 
 
-def _cycles(text: str) -> int:
-    import argparse
+def positive_float(text: str) -> float:
+    """argparse type: a finite number > 0 (fractional cycles, seconds)."""
     try:
-        n = int(text)
+        x = float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if n < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {n}")
-    return n
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (math.isfinite(x) and x > 0):
+        raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
+    return x
+
+
+def format_duration(seconds: float) -> str:
+    """``35 s``, ``4 min 10 s``, ``2 h 05 min``."""
+    s = int(round(max(0.0, seconds)))
+    if s < 60:
+        return f"{s} s"
+    if s < 3600:
+        return f"{s // 60} min {s % 60:02d} s"
+    return f"{s // 3600} h {s % 3600 // 60:02d} min"
+
+
+class Progress:
+    """Step k/N lines with an ETA from the wall time of the recent steps.
+
+    The rate is taken over the last ``window`` steps (the first steps, with
+    the first factorisations, are slower than the rest).
+
+    Parameters
+    ----------
+    name : str        line prefix (``"matcal fsi fin"``)
+    clock : callable  seconds (default ``time.perf_counter``; a test passes its own)
+    window : int      steps the rate is averaged over
+    """
+
+    def __init__(self, name: str, clock=time.perf_counter, window: int = 10):
+        self.name, self.clock, self.window = name, clock, window
+        self.stamps: list[float] = []
+
+    def line(self, info, detail: str = "") -> str:
+        """One progress line for the step ``info`` (a StepInfo with step / n_steps set)."""
+        self.stamps.append(self.clock())
+        recent = self.stamps[-(self.window + 1):]
+        per_step = ((recent[-1] - recent[0]) / (len(recent) - 1) if len(recent) > 1
+                    else info.wall_s)
+        k, n = info.step, info.n_steps
+        eta = f", ETA {format_duration(per_step * (n - k))}" if n and k < n else ""
+        counted = f"step {k}/{n}, " if n else ""
+        return (f"{self.name}: {counted}t = {info.t:.4f} s, {info.iterations} iterations, "
+                f"{info.wall_s:.1f} s{detail}{eta}\n")
+
+
+def _add_length(p, period: str) -> None:
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--cycles", type=positive_float, default=None, metavar="N",
+                   help=f"{period}s to simulate, may be fractional (default 1)")
+    g.add_argument("--t-end", type=positive_float, default=None, metavar="S",
+                   help="simulated time, s, instead of --cycles (a quick look: e.g. 0.1)")
 
 
 def register(sub) -> None:
@@ -26,9 +85,9 @@ def register(sub) -> None:
                          description="Mold Star 30-like fin (105 x 2 mm) rotated +-10 deg with a "
                                      "1.25 s period about the servo axis, in water. Writes tip.csv, "
                                      "forces.csv, tip.png, vorticity frames + MP4 and a VTK series "
-                                     "(fin.pvd) while it runs.")
+                                     "(fin.pvd).")
     f.add_argument("--calibration", metavar="CAL.json", required=True, help="calibration record")
-    f.add_argument("--cycles", type=_cycles, default=1, help="servo periods to simulate (default 1)")
+    _add_length(f, "servo period")
     f.add_argument("--resolution", choices=["coarse", "medium", "fine"], default="coarse",
                    help="mesh and time-step preset (default coarse)")
     f.add_argument("--out", metavar="DIR", required=True, help="output directory")
@@ -40,13 +99,13 @@ def register(sub) -> None:
                                      "string through the four-phase gait (contraction, coasting, "
                                      "relaxation, post-relaxation). Writes forces.csv (t_s, fz_N, ...), "
                                      "margin.csv, shape.csv, margin.png, vorticity frames + MP4 and a "
-                                     "VTK series (bell.pvd) while it runs.")
+                                     "VTK series (bell.pvd).")
     b.add_argument("--calibration", metavar="CAL.json", required=True,
                    help="calibration record of the centre material (Mold Star 30)")
     b.add_argument("--margin-calibration", metavar="CAL.json", default=None,
                    help="record of the margin material (default: the bundled Ecoflex 30 record, "
                         "its damping record if present, else its modulus record)")
-    b.add_argument("--cycles", type=_cycles, default=1, help="gait cycles to simulate (default 1)")
+    _add_length(b, "gait cycle")
     b.add_argument("--resolution", choices=["coarse", "medium", "fine"], default="coarse",
                    help="mesh and time-step preset (default coarse)")
     b.add_argument("--out", metavar="DIR", required=True, help="output directory")
@@ -55,41 +114,86 @@ def register(sub) -> None:
     p.set_defaults(func=lambda args: (p.print_help(sys.stderr), 2)[1])
 
 
+def run_length(args, period_s: float, steps_per_cycle: int) -> tuple[float, int]:
+    """(cycles, time steps) from ``--cycles`` / ``--t-end``; InputError under one step."""
+    from ..errors import InputError
+
+    cycles = args.t_end / period_s if args.t_end is not None else (args.cycles or 1.0)
+    n = int(round(cycles * steps_per_cycle))
+    if n < 1:
+        what = f"--t-end {args.t_end:g} s" if args.t_end is not None else f"--cycles {cycles:g}"
+        raise InputError(f"{what} is less than one time step ({period_s / steps_per_cycle:.4g} s "
+                         f"at {args.resolution} resolution)")
+    return cycles, n
+
+
+@contextlib.contextmanager
+def _stopped_note(name: str, out):
+    """On an interrupt, say where the outputs so far are before the CLI's own line."""
+    try:
+        yield
+    except KeyboardInterrupt:
+        from ..atomic import StagedRun
+        sys.stderr.write(f"{name}: stopped; outputs so far in {Path(out) / StagedRun.PARTIAL} "
+                         "(a re-run starts afresh)\n")
+        raise
+
+
+def _warn_undamped(name: str, what: str, record, solid) -> None:
+    if solid.damping is None:
+        sys.stderr.write(f"{name}: warning: {record} has no damping (a modulus-only record); "
+                         f"the {what} runs without material damping\n")
+
+
 def run_fin(args) -> int:
+    from ..fsi.cases.fin import RESOLUTIONS, FinSetup
     from ..pipeline import check_fin, run_fin as run
 
-    check_fin(args.calibration)  # a bad record fails here, before any output
+    name = "matcal fsi fin"
+    solid = check_fin(args.calibration)  # a bad record fails here, before any output
+    period = FinSetup().period_s
+    cycles, n = run_length(args, period, RESOLUTIONS[args.resolution]["steps_per_cycle"])
+    _warn_undamped(name, "fin", args.calibration, solid)
+    bar = Progress(name)
 
     def progress(info, tip):
-        sys.stderr.write(f"matcal fsi fin: t = {info.t:.4f} s, {info.iterations} iterations, "
-                         f"{info.wall_s:.1f} s, tip = ({tip[0]:.2f}, {tip[1]:.2f}) mm\n")
+        sys.stderr.write(bar.line(info, f", tip = ({tip[0]:.2f}, {tip[1]:.2f}) mm"))
         sys.stderr.flush()
 
-    sys.stderr.write(f"matcal fsi fin: {args.resolution} resolution, {args.cycles} cycle(s) -> {args.out}\n")
-    res = run(args.calibration, cycles=args.cycles, resolution=args.resolution, out_dir=args.out,
-              force=args.force, progress=progress)
-    sys.stderr.write(f"matcal fsi fin: done, {res.n_steps} steps, {res.n_dofs} dofs, "
+    sys.stderr.write(f"{name}: {args.resolution} resolution, {cycles:g} cycle(s) = "
+                     f"{cycles * period:g} s in {n} steps -> {args.out}\n")
+    with _stopped_note(name, args.out):
+        res = run(args.calibration, cycles=cycles, resolution=args.resolution, out_dir=args.out,
+                  force=args.force, progress=progress)
+    sys.stderr.write(f"{name}: done, {res.n_steps} steps, {res.n_dofs} dofs, "
                      f"{float(res.wall_s.sum()):.0f} s; outputs in {res.out_dir}\n")
     return 0
 
 
 def run_bell(args) -> int:
-    from ..fsi.cases.bell import default_margin_calibration
+    from ..fsi.cases.bell import RESOLUTIONS, BellSetup, default_margin_calibration
     from ..pipeline import check_bell, run_bell as run
 
+    name = "matcal fsi bell"
     margin = args.margin_calibration or default_margin_calibration()
-    check_bell(args.calibration, margin)  # a bad record fails here, before any output
+    solids = check_bell(args.calibration, margin)  # a bad record fails here, before any output
+    period = BellSetup().gait.cycle_s
+    cycles, n = run_length(args, period, RESOLUTIONS[args.resolution]["steps_per_cycle"])
+    _warn_undamped(name, "bell centre", args.calibration, solids["centre"])
+    _warn_undamped(name, "bell margin", margin, solids["margin"])
+    bar = Progress(name)
 
     def progress(info, fz, margin_mm):
-        sys.stderr.write(f"matcal fsi bell: t = {info.t:.4f} s, {info.iterations} iterations, "
-                         f"{info.wall_s:.1f} s, jmin = {info.jmin:.3f}, fz = {fz:.4f} N, "
-                         f"margin = ({margin_mm[0]:.2f}, {margin_mm[1]:.2f}) mm\n")
+        sys.stderr.write(bar.line(info, f", jmin = {info.jmin:.3f}, fz = {fz:.4f} N, margin = "
+                                        f"({margin_mm[0]:.2f}, {margin_mm[1]:.2f}) mm"))
         sys.stderr.flush()
 
-    sys.stderr.write(f"matcal fsi bell: {args.resolution} resolution, {args.cycles} cycle(s), margin "
-                     f"material from {margin} -> {args.out}\n")
-    res = run(args.calibration, cycles=args.cycles, resolution=args.resolution, out_dir=args.out,
-              force=args.force, progress=progress, margin_record=margin)
-    sys.stderr.write(f"matcal fsi bell: done, {res.n_steps} steps, {res.n_dofs} dofs, "
+    sys.stderr.write(f"{name}: {args.resolution} resolution, {cycles:g} cycle(s) = "
+                     f"{cycles * period:g} s in {n} steps, margin material from {margin} "
+                     f"-> {args.out}\n")
+    with _stopped_note(name, args.out):
+        res = run(args.calibration, cycles=cycles, resolution=args.resolution, out_dir=args.out,
+                  force=args.force, progress=progress, margin_record=margin)
+    sys.stderr.write(f"{name}: done, {res.n_steps} steps, {res.n_dofs} dofs, "
                      f"{float(res.wall_s.sum()):.0f} s; outputs in {res.out_dir}\n")
     return 0

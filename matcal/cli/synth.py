@@ -63,7 +63,7 @@ def register(sub) -> None:
     p.add_argument("--out", required=True, metavar="FILE",
                    help=".png/.jpg (sag), .mp4/.mkv/.avi, or a directory name (PNG frames)")
     p.add_argument("--force", action="store_true", help="overwrite existing outputs")
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, out_kind="media")
 
 
 def _camera(args, spec, scene):

@@ -98,8 +98,10 @@ class SolidProperties:
 @dataclass(frozen=True)
 class StepInfo:
     """What one time step did: ``t`` (s), Newton ``iterations``, ``factorized``
-    (how many LU factorisations), the smallest mesh Jacobian ``jmin`` and the
-    final residual norm."""
+    (how many LU factorisations), the smallest mesh Jacobian ``jmin``, the
+    final residual norm and its wall time (s). A case running a series of
+    steps sets ``step`` (1-based) and ``n_steps`` for its progress callback
+    (0: not part of a counted series)."""
 
     t: float
     iterations: int
@@ -107,6 +109,8 @@ class StepInfo:
     jmin: float
     residual: float
     wall_s: float
+    step: int = 0
+    n_steps: int = 0
 
 
 def _damping_coefficients(damping):

@@ -194,7 +194,6 @@ class PvdSeries:
         pvd = self.out / f"{self.stem}.pvd"
         atomic_write_text(pvd, '<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1">\n'
                           f'  <Collection>\n{rows}\n  </Collection>\n</VTKFile>\n', force=True)
-        pvd.chmod(0o644)  # the atomic writer's temp file is private
         return self.out / name
 
 

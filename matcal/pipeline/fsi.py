@@ -1,28 +1,43 @@
 """Calibration record -> FSI run (the ``fsi fin`` / ``fsi bell`` pipelines).
 
-The FSI cases write their time series while they run (a run that stops
-keeps valid files), so these calls take the output directory; they return
-the case's in-memory result (:class:`matcal.fsi.cases.fin.FinResult`,
-:class:`matcal.fsi.cases.bell.BellResult`). A bad record fails before any
-output is made.
+The FSI cases write their time series while they run, so these calls take
+the output directory; they return the case's in-memory result
+(:class:`matcal.fsi.cases.fin.FinResult`,
+:class:`matcal.fsi.cases.bell.BellResult`). A bad record or an output in the
+way fails before any work. The run writes into ``out_dir/.matcal-partial``
+(:class:`matcal.atomic.StagedRun`): its files move into ``out_dir`` when the
+run completes; a run that stops keeps them there (valid up to the stop) and
+the next run starts afresh.
 """
 from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+from ..atomic import StagedRun
 
 __all__ = ["run_fin", "run_bell", "check_fin", "check_bell"]
 
 
-def check_fin(record) -> None:
-    """Fail (InputError) on a record the fin cannot use, before any output."""
+def check_fin(record):
+    """Fail (InputError) on a record the fin cannot use, before any output.
+
+    Returns the fin's :class:`~matcal.fsi.coupling.SolidProperties` (``damping``
+    None: the record has no damping, the fin runs undamped).
+    """
     from ..fsi.cases.fin import solid_from_record
 
-    solid_from_record(record)
+    return solid_from_record(record)
 
 
-def check_bell(record, margin_record=None) -> None:
-    """Fail (InputError) on records the bell cannot use, before any output."""
+def check_bell(record, margin_record=None) -> dict:
+    """Fail (InputError) on records the bell cannot use, before any output.
+
+    Returns ``{"centre": SolidProperties, "margin": SolidProperties}``.
+    """
     from ..fsi.cases.bell import solids_from_records
 
-    solids_from_records(record, margin_record)
+    return solids_from_records(record, margin_record)
 
 
 def run_fin(record, *, out_dir, cycles: float = 1, resolution="coarse", force: bool = False,
@@ -50,8 +65,10 @@ def run_fin(record, *, out_dir, cycles: float = 1, resolution="coarse", force: b
     from ..fsi.cases import fin
 
     check_fin(record)
-    return fin.run(record, cycles=cycles, resolution=resolution, out_dir=out_dir, force=force,
-                   setup=setup if setup is not None else fin.FinSetup(), progress=progress)
+    with StagedRun(out_dir, fin.OUTPUTS, force) as st:
+        res = fin.run(record, cycles=cycles, resolution=resolution, out_dir=st.path, force=False,
+                      setup=setup if setup is not None else fin.FinSetup(), progress=progress)
+    return replace(res, out_dir=Path(out_dir))
 
 
 def run_bell(record, *, out_dir, margin_record=None, cycles: float = 1, resolution="coarse",
@@ -83,6 +100,8 @@ def run_bell(record, *, out_dir, margin_record=None, cycles: float = 1, resoluti
 
     margin = margin_record if margin_record is not None else bell.default_margin_calibration()
     check_bell(record, margin)
-    return bell.run(record, cycles=cycles, resolution=resolution, out_dir=out_dir, force=force,
-                    progress=progress, margin_calibration=margin,
-                    setup=setup if setup is not None else bell.BellSetup(), max_steps=max_steps)
+    with StagedRun(out_dir, bell.OUTPUTS, force) as st:
+        res = bell.run(record, cycles=cycles, resolution=resolution, out_dir=st.path, force=False,
+                       progress=progress, margin_calibration=margin,
+                       setup=setup if setup is not None else bell.BellSetup(), max_steps=max_steps)
+    return replace(res, out_dir=Path(out_dir))

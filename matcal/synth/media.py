@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..atomic import check_writable
+from ..atomic import check_writable, umask_mode
 from ..errors import InputError
 from .scene import RenderOptions
 from .truth import truth_path
@@ -50,8 +50,10 @@ class MediaWriter:
         self._vw = None
         if self.kind == "frames":
             self.tmp = Path(tempfile.mkdtemp(prefix=f".{out_path.name}.", dir=out_path.parent))
+            os.chmod(self.tmp, umask_mode(directory=True))   # mkdtemp's folder is private
         else:
             fd, tmp = tempfile.mkstemp(prefix=f".{out_path.stem}.", suffix=suf, dir=out_path.parent)
+            os.fchmod(fd, umask_mode())                       # mkstemp's file is private
             os.close(fd)
             self.tmp = Path(tmp)
 

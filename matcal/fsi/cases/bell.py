@@ -53,7 +53,8 @@ RESOLUTIONS = {
 }
 
 #: Files a run writes into its output directory.
-OUTPUTS = ("forces.csv", "margin.csv", "shape.csv", "margin.png", "bell.pvd", "vorticity.mp4")
+OUTPUTS = ("forces.csv", "margin.csv", "shape.csv", "margin.png", "bell.pvd", "vorticity.mp4",
+           "vtk", "frames")
 
 #: Boundaries bounding the bell (the force on the body is summed over them).
 BODY = ("bell", "string", "apex")
@@ -406,7 +407,7 @@ def run(calibration, cycles: float = 1, resolution="coarse", out_dir="bell-out",
             if k % every == 0:
                 wr.frame(fsi, k // every)
             if progress is not None:
-                progress(info, f[1], margin)
+                progress(replace(info, step=k, n_steps=n_steps), f[1], margin)
     finally:
         wr.close(np.array(ts), np.array(margins).reshape(-1, 2), np.array(strings).reshape(-1, 2))
     return BellResult(np.array(ts), np.array(fz), np.array(margins).reshape(-1, 2),

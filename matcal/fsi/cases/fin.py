@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import csv
 import logging
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -45,7 +45,7 @@ RESOLUTIONS = {
 }
 
 #: Files a run writes into its output directory.
-OUTPUTS = ("tip.csv", "forces.csv", "tip.png", "fin.pvd", "vorticity.mp4")
+OUTPUTS = ("tip.csv", "forces.csv", "tip.png", "fin.pvd", "vorticity.mp4", "vtk", "frames")
 
 
 @dataclass(frozen=True)
@@ -200,7 +200,6 @@ class _Writers:
         items = "\n".join(f'    <DataSet timestep="{t:.6f}" part="0" file="{n}"/>' for t, n in self.pvd)
         atomic_write_text(self.out / "fin.pvd", '<?xml version="1.0"?>\n<VTKFile type="Collection" '
                           f'version="0.1">\n  <Collection>\n{items}\n  </Collection>\n</VTKFile>\n', force=True)
-        (self.out / "fin.pvd").chmod(0o644)  # the atomic writer's temp file is private
         png = self.out / f"frames/vorticity_{k:04d}.png"
         vorticity_png(png, fsi, self.setup.geometry, title=f"t = {fsi.t:.3f} s")
         self.frames.append(png)
@@ -270,7 +269,7 @@ def run(calibration, cycles: int = 1, resolution: str = "coarse", out_dir="fin-o
             if k % every == 0:
                 wr.frame(fsi, k // every)
             if progress is not None:
-                progress(info, tip)
+                progress(replace(info, step=k, n_steps=n_steps), tip)
     finally:
         wr.close(np.array(ts), np.array(tips).reshape(-1, 2))
     return FinResult(np.array(ts), np.array(tips), np.array(forces), fsi.n_dofs, n_steps, fsi.dt,
