@@ -113,3 +113,20 @@ def test_out_directory_check_does_not_refuse_good_paths(tmp_path, monkeypatch, c
         out = str(tmp_path / "new" / ("x.json" if name in files else name.replace(" ", "-")))
         assert main([out if a == "{out}" else a for a in argv]) == 0, capsys.readouterr().err
     assert len(ran) == len(dirs) + len(files)
+
+
+@pytest.mark.parametrize("band", [["--band", "-5:100"], ["--band=-5:100"], ["--band", "-.5:9"]])
+def test_negative_band_edge_is_one_clear_line(tmp_path, capsys, band):
+    """Not argparse's 'expected one argument': the band's own check names the problem."""
+    code = main(["fit-damping", str(tmp_path / "trace.csv"), *band, "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "need 0 < LO < HI (Hz)" in err[0]
+    assert band[-1].split("=")[-1] in err[0]
+
+
+def test_join_dash_values_only_joins_the_listed_options():
+    from matcal.cli import join_dash_values
+    assert join_dash_values(["fit-damping", "t.csv", "--band", "-5:100", "--E", "-3"]) == \
+        ["fit-damping", "t.csv", "--band=-5:100", "--E", "-3"]
+    assert join_dash_values(["--band", "--force"]) == ["--band", "--force"]   # not a value
+    assert join_dash_values(["--band"]) == ["--band"]

@@ -108,3 +108,33 @@ def test_mean_frame(tmp_path):
     m = mean_frame(open_media(p), max_frames=4)
     assert m.dtype == np.uint8
     assert np.abs(m - np.mean(frames[:4], axis=0)).max() <= 0.5 + 1e-9
+
+
+@pytest.mark.parametrize("cut", [20000, 0])
+def test_corrupt_video_is_matcal_one_line_only(tmp_path, cut):
+    """A cut-off MP4 (no moov atom) / random bytes: the decoders' own lines (FFmpeg 'moov atom
+    not found', OpenCV 'WARN ... cap.cpp') stay off stderr; the CLI prints one line, its own."""
+    import subprocess
+    import sys
+
+    from conftest import DATA, REPO
+    p = tmp_path / "corrupt.mp4"
+    p.write_bytes((DATA / "moldstar30_decay95.mp4").read_bytes()[:cut] if cut
+                  else np.random.default_rng(0).bytes(3000))
+    r = subprocess.run([sys.executable, "-m", "matcal", "fit-damping", str(p), "--specimen",
+                        str(DATA / "specimens/moldstar30_decay95.toml"), "--E", "1e6", "--out",
+                        str(tmp_path / "o")], capture_output=True, text=True, cwd=REPO)
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(lines) == 1, r.stderr
+    assert lines[0].startswith("matcal: error: cannot open") and "corrupt.mp4" in lines[0]
+
+
+def test_decoder_words_go_to_the_debug_log(tmp_path, capfd, caplog):
+    import logging
+    p = tmp_path / "junk.mp4"
+    p.write_bytes(np.random.default_rng(1).bytes(3000))
+    with caplog.at_level(logging.DEBUG, logger="matcal.video.io"):
+        with pytest.raises(InputError, match="not a video"):
+            open_media(p)
+    assert capfd.readouterr().err == ""
+    assert any("decoder said" in r.getMessage() for r in caplog.records)

@@ -23,7 +23,7 @@ from pathlib import Path
 from .. import __version__
 from ..errors import MatcalError
 
-__all__ = ["main", "build_parser", "check_outputs"]
+__all__ = ["main", "build_parser", "check_outputs", "join_dash_values"]
 
 #: command-group modules, in help order; a missing one is skipped.
 GROUPS = ("simulate", "synth", "fit_modulus", "fit_damping", "plan", "report", "fsi", "demo")
@@ -54,6 +54,28 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+#: Options whose value may start with "-" followed by a digit ("--band -5:100"): argparse
+#: would take such a value for an option; it is joined ("--band=-5:100") so the option's
+#: own check can name what is wrong with it.
+DASH_VALUE_OPTIONS = ("--band",)
+
+
+def join_dash_values(argv: list[str]) -> list[str]:
+    """``[..., "--band", "-5:100", ...]`` -> ``[..., "--band=-5:100", ...]`` (see above)."""
+    out, i = [], 0
+    while i < len(argv):
+        tok = argv[i]
+        nxt = argv[i + 1] if i + 1 < len(argv) else ""
+        if tok in DASH_VALUE_OPTIONS and len(nxt) > 1 and nxt[0] == "-" and (nxt[1].isdigit()
+                                                                              or nxt[1] == "."):
+            out.append(f"{tok}={nxt}")
+            i += 2
+        else:
+            out.append(tok)
+            i += 1
+    return out
+
+
 def check_outputs(args) -> None:
     """Fail (InputError, one line) on an ``--out`` / ``--json`` that cannot be written, before work."""
     from ..atomic import check_output_path
@@ -69,7 +91,7 @@ def check_outputs(args) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(join_dash_values(sys.argv[1:] if argv is None else list(argv)))
     level = logging.WARNING - 10 * min(args.verbose, 2)
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
     if not getattr(args, "func", None):

@@ -97,7 +97,7 @@ def parse_band(text: str | None):
     except ValueError:
         raise InputError(f"bad --band {text!r}: expected LO:HI in Hz, e.g. 143.9:163.9") from None
     if not (np.isfinite(lo) and np.isfinite(hi) and 0 < lo < hi):
-        raise InputError(f"bad --band {text!r}: need 0 < LO < HI (Hz)")
+        raise InputError(f"bad --band {text!r}: band edges are frequencies, need 0 < LO < HI (Hz)")
     return lo, hi
 
 

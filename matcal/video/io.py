@@ -13,8 +13,12 @@ Example
 """
 from __future__ import annotations
 
+import contextlib
 import glob
 import logging
+import os
+import sys
+import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterator
@@ -133,7 +137,8 @@ class MediaReader:
 
     def _iter_video(self) -> Iterator[Frame]:
         import cv2
-        cap = cv2.VideoCapture(str(self.path), cv2.CAP_FFMPEG)
+        with _native_stderr_to_log(self.path):
+            cap = cv2.VideoCapture(str(self.path), cv2.CAP_FFMPEG)
         if not cap.isOpened():
             raise InputError(f"cannot open video {self.path}")
         rep = self.report = TimingReport(source="container")
@@ -201,13 +206,41 @@ def _open_images(path, files: list[Path], kind: str, fps: float) -> MediaReader:
     return MediaReader(Path(path), kind, files, fps, len(files), (w, h))
 
 
+@contextlib.contextmanager
+def _native_stderr_to_log(what: Path):
+    """Route what the native decoders (FFmpeg, OpenCV) print on fd 2 to the debug log.
+
+    Scoped to the ``with`` block (the open of one video): a corrupt file then
+    gets matcal's own one-line error only; ``-v -v`` shows the decoder's words.
+    """
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError):          # no fd 2 to redirect
+        yield
+        return
+    with tempfile.TemporaryFile() as tmp:
+        os.dup2(tmp.fileno(), 2)
+        try:
+            yield
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            tmp.seek(0)
+            text = tmp.read().decode("utf-8", "replace").strip()
+            if text:
+                log.debug("%s: decoder said: %s", what, " | ".join(text.splitlines()))
+
+
 def _open_video(p: Path) -> MediaReader:
     import cv2
-    cap = cv2.VideoCapture(str(p), cv2.CAP_FFMPEG)
+    with _native_stderr_to_log(p):
+        cap = cv2.VideoCapture(str(p), cv2.CAP_FFMPEG)
     try:
         if not cap.isOpened():
             raise InputError(f"cannot open {p}: not a video OpenCV/FFmpeg can read")
-        ok, img = cap.read()
+        with _native_stderr_to_log(p):
+            ok, img = cap.read()
         if not ok or img is None:
             raise InputError(f"no frame could be decoded from {p} (empty or corrupt video)")
         fps = cap.get(cv2.CAP_PROP_FPS)
