@@ -78,14 +78,20 @@ def test_bad_geometry():
 
 
 def test_solids_from_records_net_weight():
-    s = bell.solids_from_records(_record(), _margin())
-    assert set(s) == {"centre", "margin"}
+    s = bell.solids_from_records(_record(), _margin(), bell.BellSetup(solid_law="isotropic"))
+    assert set(s) == {"centre", "margin"} and s["centre"].law is None
     assert s["centre"].E == 1.0e6 and s["margin"].E == 72e3 and s["margin"].damping is None
     assert s["centre"].gravity[1] == pytest.approx(-9.81 * (1 - 1000 / 1120))
     assert s["margin"].gravity[1] == pytest.approx(-9.81 * (1 - 1000 / 1070))
     light = _record(E=1e6)
     light["specimen"]["material"]["density_kg_m3"] = 950.0
-    assert bell.solids_from_records(light, _margin())["centre"].gravity[1] == pytest.approx(9.81 * (1000 / 950 - 1))
+    iso = bell.BellSetup(solid_law="isotropic")
+    assert bell.solids_from_records(light, _margin(), iso)["centre"].gravity[1] == pytest.approx(9.81 * (1000 / 950 - 1))
+    # the homogenised bell (default): the fin law, and a smeared density between water and the fin rubber
+    h = bell.solids_from_records(_record(), _margin())
+    assert type(h["centre"].law).__name__ == "FibreShell" and h["centre"].E == 1.0e6
+    assert 1000.0 < h["margin"].rho < h["centre"].rho < 1120.0
+    assert h["centre"].gravity[1] == pytest.approx(-9.81 * (1 - 1000 / h["centre"].rho))
 
 
 def test_default_margin_record_is_bundled():
@@ -147,7 +153,7 @@ def test_run_writes_outputs_and_thrust_sign(tmp_path):
 
 def test_stop_part_way_keeps_valid_outputs(tmp_path):
     # rest shape: smallest mesh Jacobian 0.989; it falls below 0.97 in the third step (0.963; sub-stepped)
-    strict = replace(SMALL, guard=0.97)
+    strict = replace(SMALL, guard=0.97, solid_law="isotropic")
     with pytest.raises(ConvergenceError, match=r"guard.*t = 0\.0\d{3} s.*kept in"):
         bell.run(_record(), cycles=1, resolution=TINY, out_dir=tmp_path, margin_calibration=_margin(),
                  setup=strict, max_steps=4)
@@ -218,3 +224,13 @@ def test_one_coarse_cycle(tmp_path):
     assert res.fz_N[contraction].mean() > 0
     np.testing.assert_allclose(res.string_mm[-1], 0.0, atol=1e-9)
     assert (tmp_path / "vorticity.mp4").exists()
+
+
+def test_cli_bad_bell_file_one_line(tmp_path, capsys):
+    good, bad = tmp_path / "good.json", tmp_path / "bell.toml"
+    good.write_text(json.dumps(_record()))
+    bad.write_text((SPECIMENS / "bell.toml").read_text().replace("count = 6", "count = 6\nshape = 2"))
+    code = main(["fsi", "bell", "--calibration", str(good), "--bell-file", str(bad), "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code != 0 and len(err) == 1 and "unknown key 'fins.shape'" in err[0]
+    assert not (tmp_path / "o").exists()

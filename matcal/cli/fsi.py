@@ -105,6 +105,11 @@ def register(sub) -> None:
     b.add_argument("--margin-calibration", metavar="CAL.json", default=None,
                    help="record of the margin material (default: the bundled Ecoflex 30 record, "
                         "its damping record if present, else its modulus record)")
+    b.add_argument("--solid-law", choices=["homogenised", "isotropic"], default="homogenised",
+                   help="bell solid: the homogenised six-fin law from the bell file (default) or the "
+                        "records' isotropic law on a continuous shell")
+    b.add_argument("--bell-file", metavar="BELL.toml", default=None,
+                   help="bell specimen file (fins, membranes; default data/specimens/bell.toml)")
     _add_length(b, "gait cycle")
     b.add_argument("--resolution", choices=["coarse", "medium", "fine"], default="coarse",
                    help="mesh and time-step preset (default coarse)")
@@ -176,8 +181,9 @@ def run_bell(args) -> int:
 
     name = "matcal fsi bell"
     margin = args.margin_calibration or default_margin_calibration()
-    solids = check_bell(args.calibration, margin)  # a bad record fails here, before any output
-    period = BellSetup().gait.cycle_s
+    setup = BellSetup(solid_law=args.solid_law, bell_file=args.bell_file)
+    solids = check_bell(args.calibration, margin, setup)  # a bad record or bell file fails here, before any output
+    period = setup.gait.cycle_s
     cycles, n = run_length(args, period, RESOLUTIONS[args.resolution]["steps_per_cycle"])
     _warn_undamped(name, "bell centre", args.calibration, solids["centre"])
     _warn_undamped(name, "bell margin", margin, solids["margin"])
@@ -188,12 +194,12 @@ def run_bell(args) -> int:
                                         f"({margin_mm[0]:.2f}, {margin_mm[1]:.2f}) mm"))
         sys.stderr.flush()
 
-    sys.stderr.write(f"{name}: {args.resolution} resolution, {cycles:g} cycle(s) = "
+    sys.stderr.write(f"{name}: {args.resolution} resolution, {args.solid_law} solid, {cycles:g} cycle(s) = "
                      f"{cycles * period:g} s in {n} steps, margin material from {margin} "
                      f"-> {args.out}\n")
     with _stopped_note(name, args.out):
         res = run(args.calibration, cycles=cycles, resolution=args.resolution, out_dir=args.out,
-                  force=args.force, progress=progress, margin_record=margin)
+                  force=args.force, progress=progress, margin_record=margin, setup=setup)
     sys.stderr.write(f"{name}: done, {res.n_steps} steps, {res.n_dofs} dofs, "
                      f"{float(res.wall_s.sum()):.0f} s; outputs in {res.out_dir}\n")
     return 0

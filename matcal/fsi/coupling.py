@@ -79,6 +79,9 @@ class SolidProperties:
     plane : {"strain", "stress"}
     damping : Rayleigh, KelvinVoigt or None (matcal.solid.damping)
     gravity : (2,) tuple, m/s^2 (body force per unit mass on the solid)
+    law : object or None
+        A law per unit E (e.g. :class:`matcal.solid.bellmaterial.FibreShell`)
+        used instead of ``make_law(material, nu, ...)``; forces are still scaled by ``E``.
     """
 
     E: float
@@ -88,6 +91,7 @@ class SolidProperties:
     plane: str = "strain"
     damping: object = None
     gravity: tuple = (0.0, 0.0)
+    law: object = None
 
     @classmethod
     def from_lame(cls, mu: float, nu: float, rho: float, **kw) -> "SolidProperties":
@@ -164,7 +168,8 @@ def _solid_region(mesh, ev, name, props: SolidProperties, elements, axisymmetric
     if axisymmetric and props.plane == "stress":
         raise InputError(f"solid {name!r}: plane stress cannot be used in an axisymmetric problem")
     basis = Basis(mesh, ev, elements=elements)
-    law = make_law(props.material, props.nu, "axisymmetric" if axisymmetric else props.plane)
+    law = props.law if props.law is not None else \
+        make_law(props.material, props.nu, "axisymmetric" if axisymmetric else props.plane)
     M = mass_form(props.rho, axisymmetric).assemble(basis).tocsr()
     g = np.zeros(basis.N)
     g[0::2], g[1::2] = props.gravity[0], props.gravity[1]  # ElementVector interleaves the components

@@ -30,14 +30,14 @@ def check_fin(record):
     return solid_from_record(record)
 
 
-def check_bell(record, margin_record=None) -> dict:
-    """Fail (InputError) on records the bell cannot use, before any output.
+def check_bell(record, margin_record=None, setup=None) -> dict:
+    """Fail (InputError) on records (or a bell file, ``setup.bell_file``) the bell cannot use, before any output.
 
     Returns ``{"centre": SolidProperties, "margin": SolidProperties}``.
     """
-    from ..fsi.cases.bell import solids_from_records
+    from ..fsi.cases.bell import BellSetup, solids_from_records
 
-    return solids_from_records(record, margin_record)
+    return solids_from_records(record, margin_record, setup if setup is not None else BellSetup())
 
 
 def run_fin(record, *, out_dir, cycles: float = 1, resolution="coarse", force: bool = False,
@@ -99,9 +99,9 @@ def run_bell(record, *, out_dir, margin_record=None, cycles: float = 1, resoluti
     from ..fsi.cases import bell
 
     margin = margin_record if margin_record is not None else bell.default_margin_calibration()
-    check_bell(record, margin)
+    setup = setup if setup is not None else bell.BellSetup()
+    check_bell(record, margin, setup)
     with StagedRun(out_dir, bell.OUTPUTS, force) as st:
         res = bell.run(record, cycles=cycles, resolution=resolution, out_dir=st.path, force=False,
-                       progress=progress, margin_calibration=margin,
-                       setup=setup if setup is not None else bell.BellSetup(), max_steps=max_steps)
+                       progress=progress, margin_calibration=margin, setup=setup, max_steps=max_steps)
     return replace(res, out_dir=Path(out_dir))

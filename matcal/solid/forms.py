@@ -25,7 +25,7 @@ from types import SimpleNamespace
 import numpy as np
 from skfem import BilinearForm, LinearForm
 
-from ..errors import ConvergenceError
+from ..errors import ConvergenceError, InputError
 from .kinematics import det3, ddot, gradient3, identity3, inv3, mul, weight
 
 __all__ = ["InvertedElementError", "point_fields", "make_forms", "mass_form", "body_force_form", "traction_form"]
@@ -55,7 +55,9 @@ def point_fields(law, u_field, p_field, x, axisymmetric: bool, mixed: bool) -> d
     -------
     dict with ``F``, ``S``, ``Cinv``, ``G`` (dg/dE), ``P = F S w`` and ``FG = F G w``
     (w the integration weight) as (3, 3, nel, nqp) arrays and ``p``, ``g``, ``J``
-    as (nel, nqp) arrays.
+    as (nel, nqp) arrays; an anisotropic law (one with ``fibre_fields``, e.g.
+    :class:`matcal.solid.bellmaterial.FibreShell`) adds its ``fib_*`` point
+    data, and its fibre stress is included in ``S``.
     """
     H = gradient3(u_field, x, axisymmetric)
     F = identity3(H) + H
@@ -68,10 +70,13 @@ def point_fields(law, u_field, p_field, x, axisymmetric: bool, mixed: bool) -> d
     g = law.constraint(C, J)
     p = p_field if mixed else law.lam * g
     S = law.stress(C, Cinv, p)
+    extra = law.fibre_fields(C, x) if hasattr(law, "fibre_fields") else {}
+    if extra:
+        S = S + extra["fib_S"]
     G = law.constraint_grad(C, Cinv)
     wt = weight(x, axisymmetric)
     return {"F": F, "S": S, "Cinv": Cinv, "G": G, "p": p, "g": g, "J": J,
-            "P": mul(F, S) * wt, "FG": mul(F, G) * wt}
+            "P": mul(F, S) * wt, "FG": mul(F, G) * wt, **extra}
 
 
 def _dE(F, Gv):
@@ -122,6 +127,10 @@ def make_forms(law, axisymmetric: bool, mixed: bool) -> SimpleNamespace:
     ``geometric_uu``, ``coupling_up``, ``pressure_pp`` (BilinearForm).
     """
     lam = law.lam
+    if mixed and not lam > 0:
+        raise InputError(f"the mixed u-p formulation needs a law with lam > 0 (got {lam}); "
+                         "use the displacement formulation")
+    fibres = hasattr(law, "fibre_dstress")
     memo = _PerFunction()
 
     def grad_of(v, w):
@@ -137,6 +146,8 @@ def make_forms(law, axisymmetric: bool, mixed: bool) -> SimpleNamespace:
         if not mixed:
             G = np.asarray(w["G"])
             dS = dS + lam * ddot(G, dEu) * G
+        if fibres:
+            dS = dS + law.fibre_dstress(w, dEu)
         return mul(F, dS) * weight(w.x, axisymmetric)
 
     def dP_geo(u, w):

@@ -39,7 +39,7 @@ from ..errors import InputError
 from .kinematics import check_plane, identity3, mul, tr
 
 __all__ = ["NeoHookean", "StVenantKirchhoff", "neo_hookean", "saint_venant_kirchhoff",
-           "unit_constants", "make_law", "MATERIALS"]
+           "unit_constants", "make_law", "MATERIALS", "FibreShell", "ShellFibres", "homogenised_bell_law"]
 
 #: Material names accepted by :func:`make_law` (and StripModel).
 MATERIALS = ("neo-hookean", "svk")
@@ -144,3 +144,8 @@ def make_law(material: str, nu: float, plane: str):
         raise InputError(f"material must be one of {list(MATERIALS)}, got {material!r}")
     mu, lam = unit_constants(nu, plane)
     return neo_hookean(mu, lam) if material == "neo-hookean" else saint_venant_kirchhoff(mu, lam)
+
+
+# The homogenised six-fin bell law (transversely isotropic, tension-only hoop) lives in its
+# own module; imported last because it builds on NeoHookean above.
+from .bellmaterial import FibreShell, ShellFibres, homogenised_bell_law  # noqa: E402

@@ -298,7 +298,8 @@ class StripModel:
 
     @staticmethod
     def _kw(fl: dict) -> dict:
-        return {k: fl[k] for k in ("F", "S", "Cinv", "G", "p", "g", "P", "FG")}
+        keep = ("F", "S", "Cinv", "G", "p", "g", "P", "FG")
+        return {k: a for k, a in fl.items() if k in keep or k.startswith("fib_")}
 
     def internal_force(self, state: State, E: float, fl: dict | None = None) -> np.ndarray:
         """Internal force ``E * f(x; 1)``, (n_dofs,); pressure rows carry the constraint."""

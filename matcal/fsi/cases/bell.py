@@ -40,7 +40,7 @@ from ..gait import PHASES, Gait, phase_of, string_motion
 from ..meshing import BellGeometry, bell_tank
 from ..output import claim_outputs
 
-__all__ = ["BellSetup", "RESOLUTIONS", "OUTPUTS", "BellResult", "default_margin_calibration",
+__all__ = ["BellSetup", "SOLID_LAWS", "RESOLUTIONS", "OUTPUTS", "BellResult", "default_margin_calibration",
            "solids_from_records", "build", "preload", "static_pull", "run", "run_case"]
 
 log = logging.getLogger(__name__)
@@ -75,6 +75,11 @@ class BellSetup:
     guard : float                smallest admissible mesh Jacobian
     rtol : float                 Newton tolerance (max|dv| <= rtol max|v|)
     preload_steps : int          load steps of the rest-shape solve
+    solid_law : {"homogenised", "isotropic"}
+        "homogenised": the six-fin bell law built from ``bell_file``
+        (:mod:`matcal.fsi.bellspec`, :mod:`matcal.solid.bellmaterial`);
+        "isotropic": the records' own law on a continuous shell.
+    bell_file : str, Path or None  bell specimen file (None: ``data/specimens/bell.toml``)
     """
 
     gait: Gait = Gait()
@@ -86,6 +91,12 @@ class BellSetup:
     guard: float = 0.05
     rtol: float = 1e-6
     preload_steps: int = 3
+    solid_law: str = "homogenised"
+    bell_file: object = None
+
+
+#: Solid laws of the bell (BellSetup.solid_law).
+SOLID_LAWS = ("homogenised", "isotropic")
 
 
 @dataclass(frozen=True)
@@ -132,6 +143,11 @@ def default_margin_calibration() -> Path:
 def solids_from_records(centre, margin=None, setup: BellSetup = BellSetup()) -> dict:
     """Centre (Mold Star 30) and margin (Ecoflex 30) solids from two records.
 
+    With ``setup.solid_law == "homogenised"`` (default) the records are the
+    fin materials of the six-fin bell law built from ``setup.bell_file``
+    (:func:`matcal.fsi.bellspec.homogenised_solids`: law and effective
+    density); ``"isotropic"`` keeps the records' law on a continuous shell.
+
     Returns
     -------
     dict ``{"centre": SolidProperties, "margin": SolidProperties}`` with the
@@ -140,18 +156,23 @@ def solids_from_records(centre, margin=None, setup: BellSetup = BellSetup()) -> 
     Raises
     ------
     InputError
-        A record fails its schema, has no E or an unsupported damping model.
-        (A material lighter than water gets a net upward load.)
+        A record fails its schema, has no E or an unsupported damping model;
+        a bad bell file or solid law. (A material lighter than water gets a
+        net upward load.)
     """
     from .fin import solid_from_record
 
+    if setup.solid_law not in SOLID_LAWS:
+        raise InputError(f"bell solid law must be one of {list(SOLID_LAWS)}, got {setup.solid_law!r}")
     margin = default_margin_calibration() if margin is None else margin
-    out = {}
-    for name, rec in (("centre", centre), ("margin", margin)):
-        s = solid_from_record(rec)
-        rho_f = setup.fluid.rho
-        out[name] = replace(s, gravity=(0.0, -setup.gravity * (1.0 - rho_f / s.rho)))
-    return out
+    out = {name: solid_from_record(rec) for name, rec in (("centre", centre), ("margin", margin))}
+    if setup.solid_law == "homogenised":
+        from ..bellspec import default_bell_specimen, homogenised_solids, load_bell_specimen
+
+        spec = default_bell_specimen() if setup.bell_file is None else load_bell_specimen(setup.bell_file)
+        out = homogenised_solids(spec, out, setup.geometry, setup.fluid.rho)
+    rho_f = setup.fluid.rho
+    return {name: replace(s, gravity=(0.0, -setup.gravity * (1.0 - rho_f / s.rho))) for name, s in out.items()}
 
 
 def _resolution(resolution) -> dict:
