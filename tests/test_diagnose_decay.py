@@ -193,3 +193,44 @@ def test_diagnose_dispatch_takes_the_trace_unit():
     t, x = decay_trace(seed=9)
     d = diagnose(Trace(t, x, "accel", "acceleration", "", "x.csv"))
     assert d.unit == "" and "signal units" in d.summary()
+
+
+def _with_component(f_hz, amp, zeta=0.0, seed=5):
+    t, x = decay_trace(seed=seed)
+    return t, x + amp * np.exp(-zeta * 2 * np.pi * f_hz * t) * np.cos(2 * np.pi * f_hz * t + 0.4)
+
+
+@pytest.mark.parametrize("k", [2, 3])
+def test_harmonic_of_f1_is_not_a_second_mode(k):
+    """A component at exactly k f1 (a measurement harmonic: large-swing kinematics,
+    tracking) well above the noise floor is never named second_mode."""
+    t, x = _with_component(k * F1, 0.3)
+    d = diagnose_decay(t, x)
+    assert "second_mode" not in [e.name for e in d.effects], d.trials
+    tried = [tr for tr in d.trials if tr["name"] == "second_mode" and "in_range" in tr]
+    assert tried and not any(tr["in_range"] for tr in tried)   # it was fitted, and rejected
+
+
+def test_second_mode_must_sit_at_the_models_f2():
+    """With a modal model: a component at the model's f2 is named, one 25 % away is not."""
+    t, x = _with_component(9.4, 0.5, zeta=0.02)
+    d = diagnose_decay(t, x, mode2_hz=9.3)
+    assert [e.name for e in d.effects] == ["second_mode"]
+    e = d.to_record()["effects"][0]
+    assert e["frequency_hz"] == pytest.approx(9.4, rel=0.01)
+    assert e["frequency_range_hz"] == pytest.approx([0.95 * 9.3, 1.05 * 9.3])
+    d2 = diagnose_decay(t, x, mode2_hz=12.5)
+    assert "second_mode" not in [e.name for e in d2.effects]
+
+
+@pytest.mark.parametrize("effect,kw", [("air_drag", {"cd": 0.004}),
+                                       ("coulomb_friction", {"mu": 15.0})])
+def test_decay_effect_record_carries_range_and_evidence(effect, kw):
+    t, x = decay_trace(**kw, seed=4)
+    e = diagnose_decay(t, x).to_record()["effects"][0]
+    assert e["name"] == effect and e["range"][0] == 0.0
+    p = e["passed"]
+    assert p["in_range"] and p["delta_bic"] < -10
+    # drag/friction inflate the naive damping ratio far beyond its ci95
+    assert p["parameter_shift"]["damping_ratio"]["shift_over_ci95"] > 3
+    assert "parameters" in p["matters_by"]

@@ -123,3 +123,75 @@ def test_false_alarm_rate_clean_sag(spec):
         d = diagnose_sag(measure(s, xy, noise=NOISE, seed=200 + seed, every=2), spec, model="rod")
         claims += bool(d.effects)
     assert claims <= 1, claims
+
+
+# ------------------------------------------------------------------ naming rules
+def _names(d):
+    return [e.name for e in d.effects]
+
+
+@pytest.mark.parametrize("case", ["shrunk", "clamp_against_moment", "tilt_beyond_3deg"])
+def test_impossible_values_are_never_named(spec, case):
+    """The residual of each case is fitted best by an effect at a value the set-up cannot
+    have: a strip shown *smaller* than its declared length (parallax < 1: a strip in front
+    of the paper only magnifies), a root turned *against* the root moment, a 6 deg grid
+    tilt (more than the 3 deg a level set-up allows unless declared). Nothing is named at
+    such a value; the record says the structure is unexplained."""
+    if case == "shrunk":
+        s, xy = truth_sag(spec, E_TRUE)
+        xy = xy * 0.97
+    elif case == "clamp_against_moment":
+        s, xy = truth_sag(spec, E_TRUE, clamp_k=-0.5)
+        assert xy[1, 1] > xy[0, 1]            # the root really turns up
+    else:
+        s, xy = truth_sag(spec, E_TRUE)
+        xy = rotate(xy, math.radians(6.0))
+    d = diagnose_sag(measure(s, xy, noise=NOISE, seed=11, every=2), spec, model="rod")
+    rec = d.to_record()
+    for e in rec["effects"]:
+        lo, hi = e["range"]
+        assert (lo is None or e["value"] >= lo) and (hi is None or e["value"] <= hi), e
+    wrong = {"shrunk": "parallax", "clamp_against_moment": "clamp_rotation",
+             "tilt_beyond_3deg": "gravity_tilt"}[case]
+    assert wrong not in _names(d), d.trials
+    assert d.unexplained_structure or d.ambiguous, d.summary()
+    if d.out_of_range:
+        assert rec["out_of_range"][0]["name"] == wrong
+        assert "outside its physical range" in d.summary()
+
+
+def test_declared_large_tilt_is_named(spec):
+    """The same 6 deg tilt with the set-up declaring tilts up to 10 deg: named."""
+    from matcal.diagnose import SetUp
+    s, xy = truth_sag(spec, E_TRUE)
+    d = diagnose_sag(measure(s, rotate(xy, math.radians(6.0)), noise=NOISE, seed=11, every=2),
+                     spec, model="rod", setup=SetUp.from_specimen(spec, max_tilt_deg=10.0))
+    assert _names(d) == ["gravity_tilt"]
+    assert d.effects[0].value == pytest.approx(6.0, abs=0.3)
+    assert d.to_record()["effects"][0]["range"] == [-10.0, 10.0]
+
+
+@pytest.mark.parametrize("noise,seed", [(0.010, 1), (0.010, 2), (0.002, 3)])
+def test_clean_sag_at_a_tiny_residual_is_not_flagged(spec, noise, seed):
+    """A clean sag whose residual is already ~0.01 mm: any structure the BIC may see is
+    below what the measurement can claim (0.01 mm resolution bound): nothing named."""
+    s, xy = truth_sag(spec, E_TRUE)
+    d = diagnose_sag(measure(s, xy, noise=noise, seed=seed, every=2), spec, model="rod",
+                     min_floor=0.01)
+    assert d.effects == (), d.trials
+    assert not d.ambiguous and not d.unexplained_structure
+    assert d.after.params["E"] == pytest.approx(E_TRUE, rel=0.01)
+
+
+def test_named_effect_says_how_it_passed(spec):
+    s, xy, truth = _case(spec, "parallax")
+    d = diagnose_sag(measure(s, xy, noise=NOISE, seed=11, every=2), spec, model="rod")
+    e = d.to_record()["effects"][0]
+    assert e["name"] == "parallax" and e["range"][0] == 1.0 and e["range"][1] > 1.03
+    p = e["passed"]
+    assert p["in_range"] is True and p["delta_bic"] < -10
+    assert "residual" in p["matters_by"] and p["explained_rms"] > p["noise_floor"]
+    assert set(p["parameter_shift"]) == {"E"}
+    sh = p["parameter_shift"]["E"]
+    assert sh["before"] == pytest.approx(d.before.params["E"])
+    assert sh["after"] == pytest.approx(d.after.params["E"])

@@ -161,6 +161,40 @@ def test_bad_diagnosis_value(dotted, value, message):
         validate_record(rec)
 
 
+@pytest.mark.parametrize("effect, message", [
+    ({"range": [1.0, 1.111]}, None),
+    ({"range": [0.0, None]}, None),                       # unbounded above
+    ({"range": [1.03, 1.111]}, "outside its admissible range"),
+    ({"range": [1.0]}, "must be \\[lo, hi\\]"),
+    ({"range": ["a", 2.0]}, "range\\[0\\] must be a number"),
+])
+def test_effect_range(effect, message):
+    """A named effect carries its admissible range, and its value lies inside it."""
+    diag = _diag()
+    diag["effects"][0].update(effect)
+    if message is None:
+        assert validate_record(sag_record(diagnosis=diag))
+    else:
+        with pytest.raises(InputError, match=message):
+            validate_record(sag_record(diagnosis=diag))
+
+
+@pytest.mark.parametrize("amb, message", [
+    ({"names": ["parallax", "clamp_rotation"], "parameters": {"E": [0.98e6, 1.05e6]}}, None),
+    ({"names": ["parallax"], "parameters": {}}, "at least two"),
+    ({"names": ["parallax", "wobble"], "parameters": {}}, "must be one of"),
+    ({"names": ["parallax", "clamp_rotation"], "parameters": {"E": [1.0]}}, "2 entries"),
+])
+def test_ambiguous_entries(amb, message):
+    diag = _diag()
+    diag["effects"], diag["ambiguous"] = [], [amb]
+    if message is None:
+        assert validate_record(sag_record(diagnosis=diag))
+    else:
+        with pytest.raises(InputError, match=message):
+            validate_record(sag_record(diagnosis=diag))
+
+
 def test_every_effect_name_accepted():
     diag = _diag()
     diag["effects"] = [{"name": n, "value": 1.0, "unit": "1", "delta_bic": -20.0}

@@ -331,7 +331,7 @@ def test_parse_effects(given, expect):
 
 
 @pytest.mark.parametrize("given, msg", [
-    (["wobble=1"], "allowed: parallax, gravity_tilt"),
+    (["wobble=1"], "allowed: parallax, clamp_rotation, gravity_tilt"),
     (["parallax"], "NAME=VALUE"),
     (["parallax=abc"], "cannot read"),
     (["gravity_tilt=1rad"], "unit must be deg"),

@@ -18,6 +18,11 @@ __all__ = ["register"]
 log = logging.getLogger(__name__)
 
 
+def _injectable():
+    from ..synth.effects import EFFECTS
+    return tuple(EFFECTS)
+
+
 def register(sub) -> None:
     p = sub.add_parser("synth", help="render a synthetic sag photo/video or decay video",
                        description=__doc__.splitlines()[0])
@@ -25,8 +30,7 @@ def register(sub) -> None:
     p.add_argument("specimen", help="specimen TOML (its setup.test must match)")
     p.add_argument("--E", type=float, required=True, metavar="PA", help="Young's modulus, Pa")
     p.add_argument("--effect", action="append", default=[], metavar="NAME=VALUE",
-                   help="inject an effect (repeatable): parallax, gravity_tilt, air_drag, "
-                        "coulomb_friction, second_mode, creep, initial_curvature, clamp_rotation")
+                   help="inject an effect (repeatable): " + ", ".join(_injectable()))
     p.add_argument("--seed", type=int, default=0, help="noise/texture seed")
     p.add_argument("--noise", type=float, default=None, metavar="SIGMA",
                    help="read-noise sigma, DN (0: no sensor noise at all)")

@@ -1,4 +1,8 @@
-"""The effect library: each vocabulary effect as a model extension.
+"""The diagnosis problems: sag centerlines and decay traces refitted with effects.
+
+The effects themselves (parameters, physical ranges, signatures, hooks) are
+defined once in :mod:`matcal.diagnose.registry`; the decay model hooks live
+in :mod:`matcal.diagnose.decayterms`.
 
 A *problem* wraps one kind of measurement and refits it with a chosen set of
 effects; each effect adds one to four parameters with a null value that
@@ -40,17 +44,16 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import ConvergenceError, InputError
-from ..fit.modulus import SAG_EFFECTS, SagProblem
+from ..fit.modulus import SagProblem
 from ..fit.result import Parameter, least_squares_fit
+from . import registry
+from .decayterms import decay_envelope, decay_signal
 from .loop import SIGNAL_UNITS
+from .registry import DECAY_CANDIDATES, REGISTRY, SAG_CANDIDATES, VOCABULARY, SetUp
 
 __all__ = ["Trial", "SagDiagnosis", "DecayDiagnosis", "decay_envelope", "decay_units",
-           "SIGNAL_UNITS", "prestress_check", "PrestressCheck", "SAG_CANDIDATES", "DECAY_CANDIDATES", "VOCABULARY"]
-
-VOCABULARY = ("parallax", "clamp_rotation", "gravity_tilt", "initial_curvature", "creep",
-              "air_drag", "coulomb_friction", "second_mode", "gravity_prestress")
-SAG_CANDIDATES = ("parallax", "clamp_rotation", "gravity_tilt", "initial_curvature", "creep")
-DECAY_CANDIDATES = ("air_drag", "coulomb_friction", "second_mode")
+           "SIGNAL_UNITS", "prestress_check", "PrestressCheck", "SAG_CANDIDATES", "DECAY_CANDIDATES",
+           "VOCABULARY"]
 
 
 @dataclass(frozen=True)
@@ -89,13 +92,14 @@ class SagDiagnosis:
     kind = "sag"
     unit = "mm"
 
-    def __init__(self, problem: SagProblem):
+    def __init__(self, problem: SagProblem, setup: SetUp | None = None):
         self.problem = problem
+        self.setup = setup or SetUp.from_specimen(problem.spec)
 
     def candidates(self):
         times = self.problem.times
-        timed = len(times) >= 3 and np.ptp(times) > 0
-        return tuple(c for c in SAG_CANDIDATES if c != "creep" or timed)
+        shows = {"": True, "frames_in_time": bool(len(times) >= 3 and np.ptp(times) > 0)}
+        return tuple(c for c in SAG_CANDIDATES if shows.get(REGISTRY[c].needs, False))
 
     def fit(self, effects=(), start: Trial | None = None) -> Trial:
         f = self.problem.fit(tuple(effects), start=None if start is None else start.state)
@@ -122,23 +126,47 @@ class SagDiagnosis:
         pred = r + J @ step
         return _split_like(pred, current.segments, self.problem, f), len(names)
 
+    def main_parameters(self, trial: Trial) -> dict:
+        """``{"E": (value, ci95 half-width)}``: what an effect must move to matter.
+
+        The half-width is the measurement's own: statistical and grid-scale
+        terms of E's budget (1.96 sigma), not the specimen's thickness and
+        density tolerances, which shift E the same way with or without the
+        effect.
+        """
+        b = trial.result.budget["E"]
+        var = sum(b[k].stderr ** 2 for k in ("statistical", "scale") if k in b)
+        return {"E": (float(trial.result.value("E")), float(1.959964 * math.sqrt(var)))}
+
     def effect_value(self, trial: Trial, name: str) -> dict:
-        """{value, unit, stderr, z, extra...} of an effect's parameter in ``trial``."""
-        pname = SAG_EFFECTS[name][0][0]
-        null = SAG_EFFECTS[name][1][0]
+        """{value, unit, stderr, z, range, in_range, extra...} of an effect in ``trial``
+        (value and range in the registry's reported unit, e.g. deg for angles)."""
+        eff = REGISTRY[name]
+        pname, null = eff.param.name, eff.param.null
         p = trial.result.params[pname]
         v, se = p.value, trial.result.budget[pname]["statistical"].stderr
         z = abs(v - null) / se if se > 0 else math.inf
-        out = {"value": v, "unit": p.unit, "stderr": se, "z": z,
-               "max_correlation": _max_corr(trial.result, pname)}
-        if name in ("clamp_rotation", "gravity_tilt"):
-            out.update(value=math.degrees(v), stderr=math.degrees(se), unit="deg")
+        conv = eff.to_value
+        scale = abs(conv(1.0) - conv(0.0))
+        lo, hi = eff.range(self.setup)
+        out = {"value": conv(v), "unit": eff.value_unit, "stderr": se * scale, "z": z,
+               "max_correlation": _max_corr(trial.result, pname), "range": (lo, hi),
+               "in_range": bool(lo <= conv(v) <= hi)}
         if name == "clamp_rotation":
             from ..fit.geometry import elastica_sag
             M = elastica_sag(self.problem.spec, trial.params["E"],
                              gravity_angle_rad=-v).root_moment_Nm_per_m
             out["stiffness_Nm_per_rad_per_m"] = (M / v) if v else math.inf
         return out
+
+
+def _value_halfwidth(p) -> tuple:
+    """(value, ci95 half-width) of a fitted Parameter (1.96 stderr without a ci95)."""
+    ci = getattr(p, "ci95", None)
+    if ci is not None and all(math.isfinite(c) for c in ci):
+        return float(p.value), float(0.5 * (ci[1] - ci[0]))
+    se = p.stderr if math.isfinite(p.stderr) else math.inf
+    return float(p.value), float(1.959964 * se)
 
 
 def _split_like(r, segments, problem, f):
@@ -151,26 +179,6 @@ def _split_like(r, segments, problem, f):
 
 
 # ------------------------------------------------------------------ decay
-def decay_envelope(t, A0, a, drag_b=0.0, fric_f=0.0):
-    """Envelope of ``dA/dt = -a A - b A^2 - f`` from ``A(0) = A0`` (closed forms; 0 after stop)."""
-    t = np.asarray(t, float)
-    if drag_b == 0.0 and fric_f == 0.0:
-        return A0 * np.exp(-a * t)
-    if fric_f == 0.0:
-        e = np.exp(-a * t)
-        return a * A0 * e / (a + drag_b * A0 * (1.0 - e)) if a > 0 else A0 / (1 + drag_b * A0 * t)
-    if drag_b == 0.0:
-        A = (A0 + fric_f / a) * np.exp(-a * t) - fric_f / a if a > 0 else A0 - fric_f * t
-        return np.maximum(A, 0.0)
-    # both: Riccati with constant term, integrate numerically on the sample times
-    from scipy.integrate import solve_ivp
-    sol = solve_ivp(lambda _t, y: -a * y - drag_b * y * y - fric_f, (t.min(), t.max()), [A0],
-                    t_eval=t, rtol=1e-9, atol=1e-12, method="LSODA")
-    return np.maximum(sol.y[0], 0.0) if sol.success else np.full_like(t, np.nan)
-
-
-
-
 def decay_units(unit: str = "mm") -> dict:
     """Units of a decay diagnosis for a trace in ``unit``.
 
@@ -201,13 +209,6 @@ def decay_units(unit: str = "mm") -> dict:
     return {"signal": label, "air_drag": f"1/{grouped}",
             "coulomb_friction": f"{grouped}/s^2", "key": key}
 
-
-_DECAY_PARAMS = {
-    "air_drag": (("air_drag_per_mm", 0.0, 0.0, 10.0, "1/mm"),),
-    "coulomb_friction": (("coulomb_mm_s2", 0.0, 0.0, 1e5, "mm/s^2"),),
-    "second_mode": (("mode2_ratio", 0.0, -2.0, 2.0, "1"), ("mode2_phase", 0.0, -10, 10, "rad"),
-                    ("mode2_hz", 0.0, 0.0, np.inf, "Hz"), ("mode2_zeta", 0.02, 0.0, 0.5, "1")),
-}
 
 
 class DecayDiagnosis:
@@ -248,15 +249,15 @@ class DecayDiagnosis:
         self.units = decay_units(self.unit)
 
     def candidates(self):
-        out = []
         env = np.abs(self.x - np.median(self.x))
         spread = np.percentile(env[: max(len(env) // 8, 5)], 95) / max(
             np.percentile(env[-max(len(env) // 8, 5):], 95), 1e-12)
-        if spread > 1.5:            # amplitude varies enough to show amplitude dependence
-            out += ["air_drag", "coulomb_friction"]
-        if self.fs > 2 * 2.0 * self.f0 * 1.2:   # second mode (>= 2 f0) resolved by sampling
-            out.append("second_mode")
-        return tuple(out)
+        shows = {"": True,
+                 # amplitude varies enough to show amplitude dependence
+                 "amplitude_change": bool(spread > 1.5),
+                 # a second mode (>= 2 f0) resolved by the sampling
+                 "resolved_above_2f1": bool(self.fs > 2 * 2.0 * self.f0 * 1.2)}
+        return tuple(c for c in DECAY_CANDIDATES if shows.get(REGISTRY[c].needs, False))
 
     def _layout(self, effects):
         a0 = np.abs(self.x - np.mean(self.x)).max()
@@ -267,24 +268,29 @@ class DecayDiagnosis:
               Parameter("frequency_hz", self.f0, 0.5 * self.f0, 2.0 * self.f0, unit="Hz"),
               Parameter("damping_ratio", max(self.z0, 1e-5), 0.0, 0.9, unit="1")]
         for e in effects:
-            for (n, v, lo, hi, unit) in _DECAY_PARAMS[e]:
-                if n == "mode2_hz":          # a second mode lies well above the first
+            for d in REGISTRY[e].params:
+                lo, hi = d.bounds
+                if d.name == "mode2_hz":     # a second mode lies well above the first ...
                     lo, hi = 1.5 * self.f0, 0.5 * self.fs
-                ps.append(Parameter(n, v, lo, hi, unit=self.units.get(e, unit)))
+                    if self.mode2_hz:        # ... near the model's f2 when there is a model
+                        tol = 2 * registry.MODE2_TOLERANCE
+                        lo, hi = max(lo, (1 - tol) * self.mode2_hz), min(hi, (1 + tol) * self.mode2_hz)
+                ps.append(Parameter(d.name, d.null, lo, hi, unit=self.units.get(e, d.unit)))
         return ps
 
+    @property
+    def setup(self) -> SetUp:
+        """The set-up the admissible ranges come from (f1, model f2, initial amplitude)."""
+        a0 = float(np.abs(self.x - np.median(self.x)).max())
+        return SetUp(f1_hz=self.f0, mode2_hz=self.mode2_hz, amplitude=a0)
+
     def model(self, p: dict) -> np.ndarray:
+        """The decay signal with the effects whose parameters are in ``p`` (registry hooks)."""
         fd, z = p["frequency_hz"], p["damping_ratio"]
         w = 2 * math.pi * fd / math.sqrt(max(1 - z * z, 1e-12))
-        b = 4.0 * p.get("air_drag_per_mm", 0.0) * w / (3 * math.pi)
-        f = 2.0 * p.get("coulomb_mm_s2", 0.0) / (math.pi * w)
-        A = decay_envelope(self.t, p["amplitude_mm"], z * w, b, f)
-        y = p["offset_mm"] + A * np.cos(2 * math.pi * fd * self.t + p["phase_rad"])
-        if "mode2_ratio" in p:
-            w2 = 2 * math.pi * p["mode2_hz"]
-            y = y + p["mode2_ratio"] * p["amplitude_mm"] * np.exp(-p["mode2_zeta"] * w2 * self.t) \
-                * np.cos(w2 * self.t + p["mode2_phase"])
-        return y
+        parts = [registry.hook(e.name)(p, w) for e in registry.effects_for("decay")
+                 if e.params[0].name in p and e.name != "gravity_prestress"]
+        return decay_signal(self.t, p, parts)
 
     def _start(self, ps, effects, start):
         vals = {p.name: p.value for p in ps}
@@ -348,15 +354,35 @@ class DecayDiagnosis:
             return name
         return name.replace("mm", self.units["key"])
 
+    def main_parameters(self, trial: Trial) -> dict:
+        """``{"damping_ratio": (value, ci95 half-width), "frequency_hz": ...}``."""
+        return {n: _value_halfwidth(trial.result.params[n]) for n in ("damping_ratio",
+                                                                       "frequency_hz")}
+
     def effect_value(self, trial: Trial, name: str) -> dict:
-        pn, null = _DECAY_PARAMS[name][0][0], _DECAY_PARAMS[name][0][1]
+        """{value, unit, stderr, z, range, in_range, extra...} of an effect in ``trial``.
+
+        ``second_mode`` is in range only with its frequency at the model's f2
+        (when known) and never at a harmonic k f1 of the fitted mode.
+        """
+        eff = REGISTRY[name]
+        pn, null = eff.param.name, eff.param.null
         p = trial.result.params[pn]
         se = trial.result.budget[pn]["statistical"].stderr
+        setup = self.setup
+        lo, hi = eff.range(setup)
         out = {"value": p.value, "unit": p.unit, "stderr": se,
                "z": abs(p.value - null) / se if se > 0 else math.inf,
-               "max_correlation": _max_corr(trial.result, pn)}
+               "max_correlation": _max_corr(trial.result, pn), "range": (lo, hi),
+               "in_range": bool(lo <= p.value <= hi)}
         if name == "second_mode":
-            out["frequency_hz"] = trial.params["mode2_hz"]
+            f2 = trial.params["mode2_hz"]
+            f2_se = trial.result.budget["mode2_hz"]["statistical"].stderr
+            flo, fhi = registry.mode2_frequency_range(setup)
+            k = registry.harmonic_of(f2, trial.params["frequency_hz"], f2_se)
+            out.update(frequency_hz=f2, frequency_range_hz=(flo, fhi),
+                       model_mode2_hz=self.mode2_hz, harmonic=k)
+            out["in_range"] = bool(out["in_range"] and flo <= f2 <= fhi and k is None)
         return out
 
 

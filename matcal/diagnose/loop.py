@@ -6,16 +6,24 @@ Algorithm (:func:`run_loop`)::
     repeat up to max_effects times:
         rank the candidates by a score test (one linearised Gauss-Newton step
         with the effect added at its null value: predicted dBIC, no refit);
-        for each candidate in that order whose predicted dBIC < threshold:
-            trial = problem.fit(chosen + [effect], start=current)
-            n_eff = sum over residual pieces of n (1 - rho1) / (1 + rho1)
-            dBIC  = n_eff ln(rss_trial / rss_current) + dk ln(n_eff)
-            z     = |effect parameter - null| / stderr
-        accept the first whose refit has dBIC < threshold (both with the
-        residual's own variance and with the variance fixed at the noise
-        floor), z > z_min and a separable parameter (|correlation| < 0.98
-        with every other)
-        current = its trial
+        refit the best MAX_REFITS whose predicted dBIC < threshold;
+        each refit is judged by the naming rules:
+          (a) decisive: dBIC < threshold (with the residual's own variance and
+              with the variance fixed at the noise floor), z > z_min, and a
+              separable parameter (|correlation| < 0.98 with every other);
+          (b) admissible: its value inside the registry's physical range for
+              this set-up (matcal.diagnose.registry);
+          (c) material: it moves a main parameter (E; damping ratio,
+              frequency) by more than its ci95 half-width, or the residual it
+              explains, sqrt(rms0^2 - rms1^2), exceeds the noise floor;
+        verdict of the round, among the decisive and material refits:
+          best needs an impossible value (no admissible one within
+              AMBIGUITY_DBIC of it)  -> out_of_range, unexplained, stop;
+          an admissible rival within AMBIGUITY_DBIC -> ambiguous (both listed
+              with the parameter range over them; ``after`` is the better
+              fit), stop;
+          decisive but immaterial only -> below the noise floor, stop;
+          else the best is named, current = its refit
     structure = assess_structure(current residual)  # runs + Ljung-Box vs noise floor
 
 ``n_eff`` counts the residual with the effective number of independent
@@ -46,6 +54,12 @@ SIGNAL_UNITS = "signal units"
 DBIC_THRESHOLD = -10.0
 Z_MIN = 3.0
 MAX_EFFECTS = 3
+#: refits per round (the score test ranks the candidates; the best few are refitted).
+MAX_REFITS = 3
+#: two decisive, admissible effects whose dBIC differ by less than this are look-alikes:
+#: neither is named, the diagnosis lists them under ``ambiguous`` (6 = "strong" on the
+#: Kass-Raftery scale).
+AMBIGUITY_DBIC = 6.0
 #: an effect whose parameter correlates more than this with another is not separable.
 MAX_CORRELATION = 0.98
 
@@ -69,7 +83,7 @@ class EffectFound:
     def to_dict(self) -> dict:
         d = {"name": self.name, "value": float(self.value), "unit": self.unit,
              "stderr": _finite(self.stderr), "delta_bic": float(self.delta_bic)}
-        d.update({k: _finite(v) if isinstance(v, float) else v for k, v in self.extra.items()})
+        d.update({k: _finite_deep(v) for k, v in self.extra.items()})
         return d
 
 
@@ -88,6 +102,16 @@ class Diagnosis:
     trials : tuple of dict
         Every candidate tried: round, name, delta_bic, z, accepted.
     kind : "sag" or "decay"
+    ambiguous : tuple of dict
+        Look-alike effects that explain the residual about equally well:
+        names, dBIC, values, and the range of the main parameters over their
+        refits (``after`` is the best of them).
+    below_floor : tuple of dict
+        Decisive effects that change nothing that counts (structure below the
+        noise floor, reported as such).
+    out_of_range : tuple of dict
+        The best explanation needed a physically impossible value: not named,
+        ``unexplained_structure`` is True.
     unit : str
         The residual's unit ("mm" for centerlines and video traces, "s" for the
         prestress check, a sensor trace's unit, "" for a trace without one).
@@ -105,6 +129,9 @@ class Diagnosis:
     trials: tuple
     kind: str
     unit: str = "mm"
+    ambiguous: tuple = ()
+    below_floor: tuple = ()
+    out_of_range: tuple = ()
 
     def _key(self, name: str) -> str:
         return f"{name}_{self.unit}" if self.unit else name
@@ -125,6 +152,9 @@ class Diagnosis:
                 "unit": self.unit,
                 "structure": {"before": self.structure_before.to_dict(),
                               "after": self.structure_after.to_dict()},
+                "ambiguous": _finite_deep(list(self.ambiguous)),
+                "below_noise_floor": _finite_deep(list(self.below_floor)),
+                "out_of_range": _finite_deep(list(self.out_of_range)),
                 "tried": list(self.trials), "summary": self.summary()}
 
     def summary(self) -> str:
@@ -139,16 +169,48 @@ class Diagnosis:
             words = ["found " + "; ".join(words) + "."]
             words.append(f"Residual RMS {self.before.rms:.3g} -> {self.after.rms:.3g} {u} "
                          f"(noise floor {self.structure_after.noise_floor:.3g} {u}).")
+        elif self.ambiguous or self.out_of_range:
+            words.append(f"No single admissible effect can be named (residual RMS "
+                         f"{self.before.rms:.3g} -> {self.after.rms:.3g} {u}, noise floor "
+                         f"{self.structure_after.noise_floor:.3g} {u}).")
         else:
             words.append(f"No effect of the vocabulary improves the fit significantly "
                          f"(residual RMS {self.before.rms:.3g} {u}, noise floor "
                          f"{self.structure_before.noise_floor:.3g} {u}).")
+        for a in self.ambiguous:
+            ps = ", ".join(f"{k} {v[0]:.4g}..{v[1]:.4g}" for k, v in a["parameters"].items())
+            words.append(f"Ambiguous between {' and '.join(a['names'])}: they explain the "
+                         f"residual about equally well (one view cannot tell them apart); "
+                         f"over their refits {ps}.")
+        for b in self.below_floor:
+            words.append(f"Structure below the noise floor: {b['name']} would explain only "
+                         f"{b['explained_rms']:.2g} {u} RMS (noise floor {b['noise_floor']:.2g} {u}) "
+                         "and moves no fitted parameter beyond its uncertainty (not named).")
+        for o in self.out_of_range:
+            un = "" if o["unit"] in ("1", "") else f" {o['unit']}"
+            words.append(f"A refit needs {o['name']} = {o['value']:.4g}{un}, outside its "
+                         f"physical range [{_fmt(o['range'][0])}, {_fmt(o['range'][1])}]: not named.")
         if self.unexplained_structure:
             words.append("The remaining residual still has structure above the noise floor: "
                          "the model lacks something outside the vocabulary.")
         else:
             words.append("What remains is consistent with measurement noise.")
         return " ".join(words)
+
+
+def _fmt(v) -> str:
+    return "inf" if v is None else f"{v:.4g}"
+
+
+def _finite_deep(v):
+    """Floats -> finite or None, through dicts, lists and tuples."""
+    if isinstance(v, dict):
+        return {k: _finite_deep(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_finite_deep(x) for x in v]
+    if isinstance(v, float):
+        return _finite(v)
+    return v
 
 
 def _finite(v):
@@ -222,10 +284,120 @@ def effective_frames(segments) -> float:
     return m / (1.0 + (m - 1) * rho)
 
 
+def _matters(problem, current, trial, floor) -> dict:
+    """Does ``trial`` change something that counts? (naming rule c)
+
+    It must move a main fitted parameter (E; damping ratio or frequency) by
+    more than that parameter's ci95 half-width in ``current``, or explain a
+    residual component above the noise floor: the RMS of what it removes,
+    ``sqrt(rms_before^2 - rms_after^2)``, exceeds the floor (``floor``: the
+    measurement's noise, estimated on the refit's residual and bounded below
+    by its resolution).
+    """
+    before, after = problem.main_parameters(current), problem.main_parameters(trial)
+    shifts = {}
+    for name, (v0, hw) in before.items():
+        v1 = after[name][0]
+        shifts[name] = {"before": v0, "after": v1, "ci95_half_width": hw,
+                        "shift_over_ci95": abs(v1 - v0) / hw if hw > 0 else math.inf}
+    explained = math.sqrt(max(current.rms ** 2 - trial.rms ** 2, 0.0))
+    by_params = any(v["shift_over_ci95"] > 1.0 for v in shifts.values())
+    by_residual = bool(floor > 0 and explained > floor)
+    return {"parameter_shift": shifts, "residual_drop": current.rms - trial.rms,
+            "explained_rms": explained, "noise_floor": floor,
+            "matters": bool(by_params or by_residual),
+            "by": [w for w, ok in (("parameters", by_params), ("residual", by_residual)) if ok]}
+
+
+def _refits(problem, current, chosen, cands, rnd, threshold, z_min, floor, trials, min_floor):
+    """Screen the candidates, refit the promising ones; -> list of evaluated refits."""
+    ranked = []
+    for name in cands:
+        if name in chosen:
+            continue
+        try:
+            if hasattr(problem, "screen"):
+                segs, k = problem.screen(current, name)
+                ranked.append((max(_dbic(segs, k, current), _dbic_floor(segs, k, current, floor)),
+                               name))
+            else:
+                ranked.append((-math.inf, name))
+        except MatcalError as exc:
+            trials.append({"round": rnd + 1, "name": name, "error": str(exc)})
+    ranked.sort()
+    out = []
+    for pred, name in ranked:
+        if pred >= threshold or len(out) >= MAX_REFITS:   # the score test: not worth a refit
+            trials.append({"round": rnd + 1, "name": name, "delta_bic": float(pred),
+                           "screened": True, "accepted": False})
+            continue
+        try:
+            t = problem.fit(tuple(chosen) + (name,), start=current)
+        except MatcalError as exc:
+            trials.append({"round": rnd + 1, "name": name, "error": str(exc)})
+            continue
+        dbic = _dbic(t.segments, t.k, current, t.rss)
+        dbic_floor = _dbic_floor(t.segments, t.k, current, floor, t.rss)
+        ev = problem.effect_value(t, name)
+        mc = ev.get("max_correlation", 0.0)
+        decisive = bool(dbic < threshold and dbic_floor < threshold and ev["z"] > z_min
+                        and mc < MAX_CORRELATION)
+        m = _matters(problem, current, t, _floor(t, min_floor))
+        tr = {"round": rnd + 1, "name": name, "delta_bic": float(dbic),
+              "delta_bic_floor": float(dbic_floor), "z": _finite(ev["z"]),
+              "max_correlation": float(mc), "rms": t.rms, "value": _finite(ev["value"]),
+              "range": [_finite(v) for v in ev["range"]], "in_range": bool(ev["in_range"]),
+              "decisive": decisive, "matters": m["matters"], "accepted": False}
+        trials.append(tr)
+        log.info("diagnosis round %d: %s dBIC %.1f z %.1f value %.4g in range %s matters %s",
+                 rnd + 1, name, dbic, ev["z"], ev["value"], ev["in_range"], m["matters"])
+        out.append({"name": name, "trial": t, "dbic": dbic, "ev": ev, "matters": m,
+                    "decisive": decisive, "record": tr})
+    return out
+
+
+def _decide(refits):
+    """Naming rules on one round's refits -> (verdict, winner, rivals).
+
+    verdict: "named" (winner), "ambiguous" (winner + rivals within
+    :data:`AMBIGUITY_DBIC`), "out_of_range" (the best explanation needs an
+    impossible value), "below_floor" (decisive but immaterial) or None.
+    """
+    dec = sorted((r for r in refits if r["decisive"]), key=lambda r: r["dbic"])
+    if not dec:
+        return None, None, []
+    material = [r for r in dec if r["matters"]["matters"]]
+    if not material:
+        return "below_floor", dec[0], []
+    possible = [r for r in material if r["ev"]["in_range"]]
+    impossible = [r for r in material if not r["ev"]["in_range"]]
+    if not possible or (impossible and impossible[0]["dbic"] < possible[0]["dbic"] - AMBIGUITY_DBIC):
+        return "out_of_range", impossible[0], []
+    best = possible[0]
+    rivals = [r for r in possible[1:] if r["dbic"] < best["dbic"] + AMBIGUITY_DBIC]
+    return ("ambiguous" if rivals else "named"), best, rivals
+
+
+def _ambiguity(best, rivals, problem) -> dict:
+    """``{names, delta_bic, values, parameters: {p: [lo, hi]}}`` over the look-alike refits."""
+    group = [best] + rivals
+    params = {}
+    for r in group:
+        for k, (v, _) in problem.main_parameters(r["trial"]).items():
+            lo, hi = params.get(k, (v, v))
+            params[k] = (min(lo, v), max(hi, v))
+    return {"names": [r["name"] for r in group], "delta_bic": [float(r["dbic"]) for r in group],
+            "values": {r["name"]: _finite(r["ev"]["value"]) for r in group},
+            "units": {r["name"]: r["ev"]["unit"] for r in group},
+            "ranges": {r["name"]: [_finite(v) for v in r["ev"]["range"]] for r in group},
+            "parameters": {k: [float(lo), float(hi)] for k, (lo, hi) in params.items()},
+            "best": best["name"]}
+
+
 def run_loop(problem, candidates=None, *, max_effects: int = MAX_EFFECTS,
              threshold: float = DBIC_THRESHOLD, z_min: float = Z_MIN, declared=(),
              min_floor: float = 0.0) -> Diagnosis:
-    """Greedy effect search on ``problem`` (see module doc).
+    """Greedy effect search on ``problem`` with the naming rules (see module doc).
 
     Parameters
     ----------
@@ -243,64 +415,48 @@ def run_loop(problem, candidates=None, *, max_effects: int = MAX_EFFECTS,
     cands = [c for c in (candidates or problem.candidates()) if c not in declared]
     base = problem.fit(tuple(declared))
     current, chosen, found, trials = base, list(declared), [], []
+    ambiguous, below, impossible = [], [], []
     for rnd in range(max_effects):
-        ranked = []
         floor = _floor(current, min_floor)
-        for name in cands:
-            if name in chosen:
-                continue
-            try:
-                if hasattr(problem, "screen"):
-                    segs, k = problem.screen(current, name)
-                    ranked.append((max(_dbic(segs, k, current), _dbic_floor(segs, k, current, floor)),
-                                   name))
-                else:
-                    ranked.append((-math.inf, name))
-            except MatcalError as exc:
-                trials.append({"round": rnd + 1, "name": name, "error": str(exc)})
-        ranked.sort()
-        best = None
-        for pred, name in ranked:
-            if pred >= threshold:           # the score test says: not worth a refit
-                trials.append({"round": rnd + 1, "name": name, "delta_bic": float(pred),
-                               "screened": True, "accepted": False})
-                continue
-            try:
-                t = problem.fit(tuple(chosen) + (name,), start=current)
-            except MatcalError as exc:
-                trials.append({"round": rnd + 1, "name": name, "error": str(exc)})
-                continue
-            dbic = _dbic(t.segments, t.k, current, t.rss)
-            dbic_floor = _dbic_floor(t.segments, t.k, current, floor, t.rss)
-            ev = problem.effect_value(t, name)
-            mc = ev.get("max_correlation", 0.0)
-            ok = (dbic < threshold and dbic_floor < threshold and ev["z"] > z_min
-                  and mc < MAX_CORRELATION)
-            trials.append({"round": rnd + 1, "name": name, "delta_bic": float(dbic),
-                           "delta_bic_floor": float(dbic_floor),
-                           "z": _finite(ev["z"]), "max_correlation": float(mc), "rms": t.rms,
-                           "accepted": False})
-            log.info("diagnosis round %d: %s dBIC %.1f z %.1f", rnd + 1, name, dbic, ev["z"])
-            if ok and (best is None or dbic < best[0]):
-                best = (dbic, name, t, len(trials) - 1)
-            if best is not None and hasattr(problem, "screen"):
-                break                        # ranked by the score test: first success wins
-        if best is None:
+        refits = _refits(problem, current, chosen, cands, rnd, threshold, z_min, floor, trials,
+                         min_floor)
+        verdict, best, rivals = _decide(refits)
+        if verdict is None:
             break
-        dbic, name, t, i = best
-        trials[i]["accepted"] = True
-        chosen.append(name)
-        current = t
-        found.append(name)
+        if verdict == "below_floor":
+            below.append({"name": best["name"], "delta_bic": float(best["dbic"]),
+                          "residual_drop": _finite(best["matters"]["residual_drop"]),
+                          "explained_rms": _finite(best["matters"]["explained_rms"]),
+                          "noise_floor": _finite(best["matters"]["noise_floor"])})
+            break
+        if verdict == "out_of_range":
+            impossible.append({"name": best["name"], "value": _finite(best["ev"]["value"]),
+                               "unit": best["ev"]["unit"], "delta_bic": float(best["dbic"]),
+                               "range": [_finite(v) for v in best["ev"]["range"]]})
+            break
+        best["record"]["accepted"] = True
+        current = best["trial"]
+        if verdict == "ambiguous":
+            ambiguous.append(_ambiguity(best, rivals, problem))
+            break
+        chosen.append(best["name"])
+        found.append((best["name"], best["dbic"], best["matters"]))
+    sa = _structure(current, min_floor)
     effects = []
-    for name in found:
+    for name, dbic, m in found:
         ev = problem.effect_value(current, name)
-        dbic = next(tr["delta_bic"] for tr in trials if tr["name"] == name and tr.get("accepted"))
         extra = {k: v for k, v in ev.items()
-                 if k not in ("value", "unit", "stderr", "z", "max_correlation")}
+                 if k not in ("value", "unit", "stderr", "z", "max_correlation", "range", "in_range")}
         extra["z"] = _finite(ev["z"])
-        extra["confidence"] = "low" if _structure(current, min_floor).structured else "high"
+        extra["confidence"] = "low" if sa.structured else "high"
+        extra["range"] = [_finite(v) for v in ev["range"]]
+        extra["passed"] = {"delta_bic": float(dbic), "in_range": bool(ev["in_range"]),
+                           "parameter_shift": m["parameter_shift"],
+                           "residual_drop": _finite(m["residual_drop"]),
+                           "explained_rms": _finite(m["explained_rms"]),
+                           "noise_floor": _finite(m["noise_floor"]), "matters_by": m["by"]}
         effects.append(EffectFound(name, ev["value"], ev["unit"], ev["stderr"], dbic, extra))
-    sb, sa = _structure(base, min_floor), _structure(current, min_floor)
-    return Diagnosis(tuple(effects), base, current, sb, sa, sa.structured, tuple(trials),
-                     problem.kind, problem.unit)
+    sb = _structure(base, min_floor)
+    return Diagnosis(tuple(effects), base, current, sb, sa, bool(sa.structured or impossible),
+                     tuple(trials), problem.kind, problem.unit, tuple(ambiguous), tuple(below),
+                     tuple(impossible))

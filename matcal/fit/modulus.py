@@ -6,18 +6,17 @@ the model's deformed mid-line through *normal* distances
 ``ln E`` (E is positive and its uncertainty relative), the nuisances asked
 for and the extra parameters of any diagnosis effect:
 
-=================  ======================================  ==========
-name               what it does to the model curve         null value
-=================  ======================================  ==========
-``offset``         translation (``offset_x_mm``, ``offset_y_mm``)  0
-``parallax``       scale factor on lengths (strip nearer the camera)   1
-``clamp_rotation`` root tangent angle (compliant clamp; gravity        0
-                   unchanged), rad
-``gravity_tilt``   grid turned relative to gravity and the level       0
-                   clamp: rigid rotation of the specimen, rad
-``initial_curvature`` uniform stress-free curvature, 1/mm              0
-``creep``          E(t) = E / (1 + r t) across frames, r in 1/s        0
-=================  ======================================  ==========
+``offset`` (nuisance)   translation (``offset_x_mm``, ``offset_y_mm``), null 0
+``parallax``            scale factor on lengths (strip nearer the camera), null 1
+``clamp_rotation``      root tangent angle (compliant clamp; gravity unchanged), rad
+``gravity_tilt``        grid turned relative to gravity and the level clamp: rigid
+                        rotation of the specimen, rad
+``initial_curvature``   uniform stress-free curvature, 1/mm
+``creep``               E(t) = E / (1 + r t) across frames, r in 1/s
+
+The effects' parameters (names, null values, bounds, units) come from the
+effect registry (:mod:`matcal.diagnose.registry`); their admissible ranges
+live there too.
 
 The Jacobian uses the forward model's analytic ``dcenterline_dE`` through the
 projection (``dd/dq = -u . dc/dq``); effect parameters that enter the solve
@@ -53,15 +52,40 @@ __all__ = ["Centerline", "SagCurve", "RodSag", "SolidSag", "SagProblem", "SagFit
 
 #: relative 1-sigma density uncertainty assumed when none is given (maker's data).
 DENSITY_REL_STD = 0.01
-#: effect -> (parameter names, null values, bounds, units)
-SAG_EFFECTS = {
+#: nuisance -> (parameter names, null values, bounds, units)
+NUISANCES = {
     "offset": (("offset_x_mm", "offset_y_mm"), (0.0, 0.0), ((-5, 5), (-5, 5)), ("mm", "mm")),
-    "parallax": (("parallax",), (1.0,), ((0.8, 1.25),), ("1",)),
-    "clamp_rotation": (("clamp_rotation_rad",), (0.0,), ((-0.5, 0.5),), ("rad",)),
-    "gravity_tilt": (("gravity_tilt_rad",), (0.0,), ((-0.3, 0.3),), ("rad",)),
-    "initial_curvature": (("initial_curvature_per_mm",), (0.0,), ((-0.02, 0.02),), ("1/mm",)),
-    "creep": (("creep_rate_per_s",), (0.0,), ((-0.5, 5.0),), ("1/s",)),
 }
+
+
+def _terms(name: str):
+    """(names, nulls, bounds, units) of a nuisance or of a sag effect of the registry."""
+    from ..diagnose.registry import REGISTRY
+    if name in NUISANCES:
+        return NUISANCES[name]
+    e = REGISTRY.get(name)
+    if e is None or e.test != "sag":
+        raise InputError(f"unknown sag effect or nuisance {name!r}")
+    return (tuple(p.name for p in e.params), tuple(p.null for p in e.params),
+            tuple(p.bounds for p in e.params), tuple(p.unit for p in e.params))
+
+
+class _SagEffects(dict):
+    """Read-only view: nuisance or sag effect -> (names, nulls, bounds, units), from the registry."""
+
+    def __missing__(self, name):
+        return _terms(name)
+
+    def __contains__(self, name):
+        try:
+            _terms(name)
+        except InputError:
+            return False
+        return True
+
+
+#: name -> (parameter names, null values, bounds, units): the nuisances and the registry's sag effects.
+SAG_EFFECTS = _SagEffects()
 
 
 @dataclass(frozen=True)
@@ -171,9 +195,7 @@ class SagProblem:
     def layout(self, effects=()):
         names, null, bounds, units = ["lnE"], [math.log(1e6)], [(math.log(1e2), math.log(1e10))], ["1"]
         for e in (*self.nuisances, *effects):
-            if e not in SAG_EFFECTS:
-                raise InputError(f"unknown sag effect or nuisance {e!r}")
-            n_, v_, b_, u_ = SAG_EFFECTS[e]
+            n_, v_, b_, u_ = _terms(e)
             names += n_
             null += v_
             bounds += b_

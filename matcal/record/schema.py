@@ -4,8 +4,8 @@
 ``"matcal.calibration/1"``) against the project contract and names the first
 bad key in a one-line :class:`~matcal.errors.InputError`, e.g.
 ``calibration record: parameters.E.stderr must be a number``. The
-vocabulary the contract fixes lives here: :data:`EFFECT_NAMES` (add new
-effects THERE), :data:`DAMPING_MODELS`, :data:`PARAMETER_UNITS` and the
+vocabulary the contract fixes lives here: :data:`EFFECT_NAMES` (read from
+the effect registry, :mod:`matcal.diagnose.registry`), :data:`DAMPING_MODELS`, :data:`PARAMETER_UNITS` and the
 report's :data:`SERIES_KEYS`. :func:`to_plain` turns numpy values into the
 plain JSON types the schema allows.
 """
@@ -19,6 +19,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from ..diagnose.registry import EFFECT_NAMES
 from ..errors import InputError
 from ..specimen import Specimen
 
@@ -28,11 +29,6 @@ __all__ = ["SCHEMA", "EFFECT_NAMES", "DAMPING_MODELS", "PARAMETER_UNITS", "SERIE
 #: schema tag of every record this module writes or reads.
 SCHEMA = "matcal.calibration/1"
 
-#: the diagnosis vocabulary of the contract (extend here when an effect is added).
-EFFECT_NAMES = (
-    "parallax", "clamp_rotation", "gravity_tilt", "initial_curvature", "creep",
-    "air_drag", "coulomb_friction", "second_mode", "gravity_prestress",
-)
 
 #: ``model.damping`` values (``None`` for a sag record).
 DAMPING_MODELS = ("rayleigh", "kelvin-voigt", "maxwell")
@@ -261,6 +257,16 @@ class _Checker:
             self.number(self.need(e, "delta_bic", key), f"{key}.delta_bic")
             if e.get("stderr") is not None:
                 self.number(e["stderr"], f"{key}.stderr", minimum=0)
+            if "range" in e:
+                self.effect_range(e, key)
+        for a, key in self.objects(g.get("ambiguous", []), "diagnosis.ambiguous"):
+            names = self.need(a, "names", key)
+            if not isinstance(names, list) or len(names) < 2:
+                self.fail(f"{key}.names", "must list at least two effect names")
+            for i, n in enumerate(names):
+                self.string(n, f"{key}.names[{i}]", choices=EFFECT_NAMES)
+            for p, lohi in self.table(self.need(a, "parameters", key), f"{key}.parameters").items():
+                self.numbers(lohi, f"{key}.parameters.{p}", n=2)
         for side in ("before", "after"):
             b = self.table(self.need(g, side, "diagnosis"), f"diagnosis.{side}")
             self.number(self.need(b, "residual_rms_mm", f"diagnosis.{side}"),
@@ -272,6 +278,18 @@ class _Checker:
         u = self.need(g, "unexplained_structure", "diagnosis")
         if not isinstance(u, bool):
             self.fail("diagnosis.unexplained_structure", "must be true or false")
+
+    def effect_range(self, e, key):
+        """``range: [lo, hi]`` (null = unbounded); a named effect's value lies inside it."""
+        r = e["range"]
+        if not isinstance(r, list) or len(r) != 2:
+            self.fail(f"{key}.range", "must be [lo, hi]")
+        for i, v in enumerate(r):
+            self.number(v, f"{key}.range[{i}]", nullable=True)
+        lo = -math.inf if r[0] is None else r[0]
+        hi = math.inf if r[1] is None else r[1]
+        if not lo <= e["value"] <= hi:
+            self.fail(f"{key}.value", f"{e['value']} is outside its admissible range {r}")
 
     def provenance(self, p):
         self.table(p, "provenance")

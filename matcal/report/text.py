@@ -14,6 +14,7 @@ from typing import Mapping
 
 import numpy as np
 
+from ..diagnose.registry import REGISTRY
 from ..record import PARAMETER_UNITS
 from . import plots
 
@@ -30,22 +31,10 @@ PARAM_TEXT = {"E": "Young's modulus E", "alpha": "Rayleigh mass-proportional dam
               "tau": "Kelvin–Voigt retardation time τ",
               "offset_x_mm": "shift of the model curve along x (nuisance)",
               "offset_y_mm": "shift of the model curve along y (nuisance)",
-              "rotation_rad": "camera roll (nuisance)", "parallax": "length scale (parallax)",
-              "clamp_rotation_rad": "root angle at a compliant clamp",
-              "gravity_tilt_rad": "tilt of gravity from the grid vertical",
-              "initial_curvature_per_mm": "stress-free initial curvature",
-              "creep_rate_per_s": "creep rate of the modulus"}
-_EFFECT_TEXT = {
-    "parallax": "strip lengths scaled by {v}",
-    "clamp_rotation": "compliant clamp, root rotation parameter {v}",
-    "gravity_tilt": "grid tilted from true gravity by {v}",
-    "initial_curvature": "strip initially curved, curvature {v}",
-    "creep": "sag creeping with time, rate {v}",
-    "air_drag": "quadratic air drag, coefficient {v}",
-    "coulomb_friction": "dry friction at the support, level {v}",
-    "second_mode": "second mode excited at release, content {v}",
-    "gravity_prestress": "gravity prestress (self-weight tension stiffens the strip), {v}",
-}
+              "rotation_rad": "camera roll (nuisance)",
+              **{e.param.name: e.label for e in REGISTRY.values() if e.label}}
+#: the report's wording of each effect ("{v}": its value), from the effect registry.
+_EFFECT_TEXT = {name: e.report for name, e in REGISTRY.items()}
 _SI_PREFIX = {"Pa": [(1e9, "GPa"), (1e6, "MPa"), (1e3, "kPa"), (1.0, "Pa")]}
 
 
@@ -184,8 +173,9 @@ def diagnosis_sentence(diag: Mapping | None) -> str:
             format_value(e["value"], e["stderr"], "").strip()
         unit = "" if e["unit"] in ("1", "") else f" {e['unit']}"
         low = " — low confidence: structure remains" if e.get("confidence") == "low" else ""
+        rng = f", physical range {_range_text(e['range'])}" if e.get("range") else ""
         parts.append(f"found {e['name']}: " + _EFFECT_TEXT.get(e["name"], "{v}").format(v=v + unit)
-                     + f" ({evidence(e['delta_bic'])}, ΔBIC {e['delta_bic']:.1f}{low})")
+                     + f" ({evidence(e['delta_bic'])}, ΔBIC {e['delta_bic']:.1f}{rng}{low})")
     rb, ra = _rms_pair(diag)
     change = f"residual RMS {rb} → {ra}" if rb != "—" else ""
     if parts:
@@ -194,10 +184,29 @@ def diagnosis_sentence(diag: Mapping | None) -> str:
         text = "No effect found; residual at the noise floor."
     else:
         text = ""
+    for a in diag.get("ambiguous") or []:
+        ps = ", ".join(f"{k} {_range_text(v)}" for k, v in a.get("parameters", {}).items())
+        text += (" " if text else "") + (
+            f"Ambiguous between {' and '.join(a['names'])}: both explain the residual about "
+            f"equally well and one view cannot tell them apart" + (f" ({ps} over both)" if ps else "")
+            + "; the values reported are the better fit's, with an uncertainty covering both.")
+    for o in diag.get("out_of_range") or []:
+        text += (" " if text else "") + (
+            f"A refit needs {o['name']} = {o['value']:.4g}"
+            + ("" if o["unit"] in ("1", "") else f" {o['unit']}") + ", outside its physical "
+            f"range {_range_text(o['range'])}: not named.")
+    for b in diag.get("below_noise_floor") or []:
+        text += (" " if text else "") + (
+            f"Structure below the noise floor (as {b['name']}) is not named.")
     if diag["unexplained_structure"]:
         text += (" " if text else "") + ("Unexplained structure remains — the model does not "
                                          "explain the data; treat the parameters with caution.")
     return text[0].upper() + text[1:]
+
+
+def _range_text(r) -> str:
+    lo, hi = r
+    return f"[{'-inf' if lo is None else f'{lo:.4g}'}, {'inf' if hi is None else f'{hi:.4g}'}]"
 
 
 def _what_was_measured(rec) -> str:

@@ -16,7 +16,8 @@ initial_curvature   1/mm    shape    recorded only: pass the deformed centerline
 clamp_rotation      deg     shape    recorded only: pass the deformed centerline
 =================== ======= ======== ==============================================
 
-``gravity_prestress`` is part of the physics of every hanging strip, not
+The table is the effect registry's synth hooks
+(:mod:`matcal.diagnose.registry`). ``gravity_prestress`` is part of the physics of every hanging strip, not
 something to inject; asking for it is an error.
 """
 from __future__ import annotations
@@ -45,16 +46,14 @@ class EffectInfo:
     meaning: str
 
 
-EFFECTS: dict[str, EffectInfo] = {
-    "parallax": EffectInfo("1", "image", 1.0, 1.5, "strip lengths scaled by VALUE"),
-    "gravity_tilt": EffectInfo("deg", "image", -30.0, 30.0, "paper turned relative to gravity"),
-    "air_drag": EffectInfo("1/mm", "motion", 0.0, 10.0, "quadratic drag c_d|q'|q'"),
-    "coulomb_friction": EffectInfo("mm/s^2", "motion", 0.0, 1e5, "dry friction mu sign(q')"),
-    "second_mode": EffectInfo("1", "motion", -2.0, 2.0, "initial mode-2/mode-1 ratio"),
-    "creep": EffectInfo("1/s", "motion", 0.0, 1.0, "compliance grows as 1 + VALUE t"),
-    "initial_curvature": EffectInfo("1/mm", "shape", -1.0, 1.0, "recorded; pass the shape"),
-    "clamp_rotation": EffectInfo("deg", "shape", -45.0, 45.0, "recorded; pass the shape"),
-}
+def _from_registry() -> dict:
+    from ..diagnose.registry import REGISTRY
+    return {n: EffectInfo(e.synth_unit, e.synth, e.synth_range[0], e.synth_range[1],
+                          e.synth_meaning) for n, e in REGISTRY.items() if e.synth}
+
+
+#: injectable effects (the registry's synth hooks): unit, where it lives, range, meaning.
+EFFECTS: dict[str, EffectInfo] = _from_registry()
 
 _NUM = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(\S*)\s*$")
 
