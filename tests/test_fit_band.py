@@ -38,3 +38,40 @@ def test_dominant_frequency_picks_the_largest_peak():
     t = np.arange(0.0, 2.0, 1 / fs)
     x = 3.0 * np.sin(2 * np.pi * 151.3 * t) + np.sin(2 * np.pi * 556.0 * t) + 0.2
     assert dominant_frequency(t, x) == pytest.approx(151.3, rel=1e-3)
+
+
+# ------------------------------------------------- peaks, side bands
+def _two_modes(fs=5000.0, dur=2.0, noise=0.05, seed=0):
+    t = np.arange(0.0, dur, 1 / fs)
+    x = (np.exp(-3.0 * t) * np.cos(2 * np.pi * 151.0 * t)
+         + 10.0 * np.exp(-8.0 * t) * np.cos(2 * np.pi * 556.0 * t)
+         + noise * np.random.default_rng(seed).standard_normal(t.size))
+    return t, x
+
+
+def test_spectral_peaks_strongest_first():
+    from matcal.fit.band import spectral_peaks
+    t, x = _two_modes()
+    (f1, a1), (f2, a2) = spectral_peaks(t, x, n=2)
+    assert f1 == pytest.approx(556.0, abs=1.0) and a1 == 1.0
+    assert f2 == pytest.approx(151.0, abs=1.0) and 0 < a2 < 1
+
+
+@pytest.mark.parametrize("band,inside", [((140.0, 160.0), True), ((540.0, 570.0), True),
+                                         ((600.0, 700.0), False), ((500.0, 540.0), False),
+                                         ((200.0, 300.0), False)])
+def test_peak_inside(band, inside):
+    from matcal.fit.band import peak_inside
+    t, x = _two_modes()
+    assert peak_inside(t, x, band) is inside
+
+
+def test_side_band_rms_is_the_in_band_white_noise():
+    from matcal.fit.band import side_band_rms
+    fs, sigma = 5000.0, 0.05
+    t, x = _two_modes(noise=sigma, dur=8.0)
+    tail = np.flatnonzero(t > 6.0)                 # both modes below 1e-20 of the noise there
+    expected = sigma * np.sqrt(2 * 20.0 / fs)      # white noise through a 20 Hz band
+    assert side_band_rms(x, fs, (141.0, 161.0), tail) == pytest.approx(expected, rel=0.25)
+    # neither side band fits between 0 and 0.45 fs
+    assert side_band_rms(np.random.default_rng(1).standard_normal(600), 60.0, (5.0, 20.0)) is None

@@ -316,3 +316,128 @@ def test_band_edge_warning(lms_like_record, band, warned):
         assert err > 0.05          # the warning is deserved: the bias is real
     else:
         assert hi_gain <= 1.0 + 1e-9 and lo_gain > 0.99 and err < 0.02
+
+
+# ------------------------------------------------- bands without a mode, noise, coarse sampling
+def three_modes(fs=5000.0, dur=2.0, seed=3):
+    t = np.arange(0.0, dur, 1 / fs)
+    rng = np.random.default_rng(seed)
+    x = (damped(t, 151.0, 0.003, 5.0) + damped(t, 556.0, 0.004, 12.0, phase=1.0)
+         + damped(t, 1128.0, 0.002, 4.0, phase=2.0) + 0.05 * rng.standard_normal(t.size))
+    return t, x
+
+
+@pytest.mark.parametrize("band", [(300.0, 400.0), (600.0, 700.0), (700.0, 900.0), (1500.0, 1800.0)])
+def test_band_without_a_mode_fails_naming_the_peaks(band):
+    t, x = three_modes()
+    with pytest.raises(InputError) as exc:
+        analyse_trace(t, x, band=band)
+    msg = str(exc.value)
+    assert f"no mode in the band {band[0]:.4g}:{band[1]:.4g} Hz" in msg
+    assert "556" in msg and "151" in msg and "\n" not in msg
+
+
+@pytest.mark.parametrize("band,f", [((141.0, 161.0), 151.0), ((540.0, 575.0), 556.0),
+                                    ((1100.0, 1160.0), 1128.0)])
+def test_band_with_a_mode_still_passes(band, f):
+    t, x = three_modes()
+    assert analyse_trace(t, x, band=band).frequency_hz == pytest.approx(f, rel=1e-3)
+
+
+def test_backbone_stops_at_the_noise_floor():
+    """A decay recorded far into the noise: backbone points are the mode's, not the noise's."""
+    fs, noise = 20000.0, 1e-3
+    t = np.arange(0.0, 1.0, 1 / fs)
+    x = damped(t, 700.0, 0.005, 5.0) + noise * np.random.default_rng(4).standard_normal(t.size)
+    d = analyse_trace(t, x, band=(650.0, 750.0))
+    in_band = noise * math.sqrt(2 * 100.0 / fs)          # white-noise RMS in a 100 Hz band
+    assert d.backbone.amplitude.min() > 3 * in_band
+    assert d.band_gain_range[0] > BAND_GAIN_WARN          # no false band-edge warning
+    strong = d.backbone.amplitude > 100 * in_band          # local 2-cycle fits: noisy below
+    assert strong.sum() > 0.5 * strong.size
+    np.testing.assert_allclose(d.backbone.damping_ratio[strong], 0.005, rtol=0.15)
+    assert np.median(d.backbone.damping_ratio) == pytest.approx(0.005, rel=0.03)
+    np.testing.assert_allclose(d.backbone.frequency_hz[strong], 700.0, rtol=1e-3)
+    np.testing.assert_allclose(d.backbone.frequency_hz, 700.0, rtol=1e-2)
+
+
+@pytest.mark.parametrize("samples_per_cycle", [5.3, 7.0, 21.6])
+def test_coarsely_sampled_mode(samples_per_cycle):
+    f = 1897.6
+    fs = samples_per_cycle * f
+    t = np.arange(0.0, 0.3, 1 / fs)
+    x = damped(t, f, 0.0031, 20.0) + 0.01 * np.random.default_rng(5).standard_normal(t.size)
+    d = analyse_trace(t, x, band=(1850.0, 1950.0))
+    assert d.frequency_hz == pytest.approx(f, rel=2e-4)
+    assert d.damping_ratio == pytest.approx(0.0031, rel=0.03)
+
+
+def test_non_finite_backbone_points_are_dropped():
+    from matcal.fit.trace import _backbone, _finite_backbone
+    tp = np.arange(12) * 0.5e-3
+    vp = 5.0 * np.exp(-tp * 20.0) * (-1.0) ** np.arange(12)
+    vp[6] = 0.0                                           # a zero extremum: ln|v| = -inf
+    raw = _backbone(tp, vp, 2)
+    assert not np.all(np.isfinite(raw.damping_ratio))
+    bb, dropped = _finite_backbone(raw)
+    assert dropped == 5 and bb.t_s.size == raw.t_s.size - 5
+    assert all(np.all(np.isfinite(v)) for v in (bb.amplitude, bb.frequency_hz, bb.damping_ratio))
+
+
+def _nonfinite(o):
+    if isinstance(o, dict):
+        return any(_nonfinite(v) for v in o.values())
+    if isinstance(o, (list, tuple)):
+        return any(_nonfinite(v) for v in o)
+    return isinstance(o, float) and not math.isfinite(o)
+
+
+def test_camera_like_trace_gives_a_finite_measurement():
+    """A 15 kHz, 3 750-sample displacement record of a 695 Hz mode under pixel noise,
+    rigid-body sway and a second mode, analysed with --band 670:720: every number of
+    the measurement block is finite."""
+    fs = 15000.0
+    t = np.arange(3750) / fs
+    rng = np.random.default_rng(6)
+    x = (damped(t, 695.0, 0.0046, 0.05) + damped(t, 1897.6, 0.0031, 0.02, phase=1.0)
+         + 2.0 * np.sin(2 * np.pi * 18.0 * t + 1.0) + 0.002 * rng.standard_normal(t.size))
+    d = analyse_trace(t, np.round(x / 0.001) * 0.001, band=(670.0, 720.0), unit="mm")
+    assert d.frequency_hz == pytest.approx(695.0, rel=1e-3)
+    assert d.damping_ratio == pytest.approx(0.0046, rel=0.1)
+    rec = d.to_record()
+    assert not _nonfinite(rec)
+    json.dumps(rec, allow_nan=False)
+
+
+# ------------------------------------------------- the second real decay (ladisk bar)
+#: the authors' LSCF results (shared/reference/real/README.md): band, f (Hz), zeta range
+LADISK_MODES = {1: ((670.0, 720.0), 695.0, (0.0046, 0.0047)),
+                2: ((1850.0, 1950.0), 1897.6, (0.0031, 0.0031))}
+
+
+@pytest.fixture(scope="module")
+def ladisk_trace():
+    p = REAL / "ladisk" / "accel_decay.csv"
+    if not p.is_file():
+        pytest.skip(f"real reference data not found at {p}")
+    return read_trace(p)
+
+
+@pytest.mark.parametrize("mode", [1, 2])
+def test_real_bar_modes_agree_with_published_lscf(ladisk_trace, mode):
+    band, f_ref, (z_lo, z_hi) = LADISK_MODES[mode]
+    d = analyse_trace(ladisk_trace.t_s, ladisk_trace.x, band=band, kind="acceleration")
+    assert abs(d.natural_frequency_hz / f_ref - 1) < 2e-3
+    assert z_lo * 0.9 < d.damping_ratio < z_hi * 1.1
+    assert d.band_gain_range[0] > BAND_GAIN_WARN          # backbone inside the band, noise cut
+
+
+def test_shipped_excerpt_matches_the_full_record(ladisk_trace):
+    """data/traces/ladisk_bar_accel.csv (10 kHz, 0.5 s) gives what the 50 kHz record gives."""
+    ex = read_trace(Path(__file__).resolve().parents[1] / "data" / "traces" / "ladisk_bar_accel.csv")
+    assert ex.kind == "acceleration" and ex.unit == "m/s^2"
+    for band, _, _ in LADISK_MODES.values():
+        a = analyse_trace(ex.t_s, ex.x, band=band)
+        b = analyse_trace(ladisk_trace.t_s, ladisk_trace.x, band=band)
+        assert a.frequency_hz == pytest.approx(b.frequency_hz, rel=1e-5)
+        assert a.damping_ratio == pytest.approx(b.damping_ratio, rel=5e-3)

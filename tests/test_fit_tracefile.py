@@ -45,3 +45,25 @@ def test_read_trace_csv_parquet_and_columns(tmp_path):
     pd.DataFrame({"t_s": t[::-1], "x": x}).to_csv(tmp_path / "back.csv", index=False)
     with pytest.raises(InputError, match="increase"):
         read_trace(tmp_path / "back.csv")
+
+
+def test_nan_rows_are_dropped_and_counted(tmp_path, caplog):
+    t = np.arange(0.0, 4.0, 1 / 60)
+    x = damped(t, 2.0, 0.02)
+    x[[5, 17, 18]] = np.nan
+    tt = t.copy()
+    tt[40] = np.nan
+    pd.DataFrame({"t_s": tt, "x_mm": x}).to_csv(tmp_path / "lost.csv", index=False)
+    with caplog.at_level("WARNING", logger="matcal.fit.tracefile"):
+        tr = read_trace(tmp_path / "lost.csv")
+    assert tr.t_s.size == t.size - 4 and np.all(np.isfinite(tr.x))
+    msgs = [r.getMessage() for r in caplog.records]
+    assert any("4 of 240 rows" in m and "lost.csv" in m for m in msgs), msgs
+
+
+def test_clean_trace_reads_without_a_warning(tmp_path, caplog):
+    t = np.arange(0.0, 4.0, 1 / 60)
+    pd.DataFrame({"t_s": t, "x_mm": damped(t, 2.0, 0.02)}).to_csv(tmp_path / "ok.csv", index=False)
+    with caplog.at_level("WARNING", logger="matcal.fit.tracefile"):
+        read_trace(tmp_path / "ok.csv")
+    assert not caplog.records

@@ -11,7 +11,12 @@ import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["dominant_frequency", "bandpass", "band_gain", "uniform", "check_band"]
+#: a mode's spectral peak stands at least this many times above the spectrum's median.
+PEAK_OVER_FLOOR = 5.0
+
+__all__ = ["dominant_frequency", "bandpass", "band_gain", "uniform", "check_band",
+           "side_band_rms", "spectral_peaks", "peak_inside",
+           "decay_window", "PEAK_OVER_FLOOR"]
 
 
 def uniform(t: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
@@ -79,3 +84,84 @@ def check_band(band, fs: float) -> tuple[float, float]:
         raise InputError(f"bad band {lo}:{hi} Hz: HI must be below the Nyquist "
                          f"frequency {0.5 * fs:.4g} Hz of this trace")
     return lo, hi
+
+
+def decay_window(n: int, taper: float = 0.1) -> np.ndarray:
+    """(n,) window for the spectrum of a free decay: flat, the last ``taper`` share cosine-tapered.
+
+    A Hann window would weight the record's start -- where a decay is
+    strongest, and a fast-decaying mode lives only there -- down to zero.
+    """
+    w = np.ones(n)
+    m = max(1, int(taper * n))
+    w[n - m:] = 0.5 * (1 + np.cos(np.pi * np.arange(1, m + 1) / m))
+    return w
+
+
+def side_band_rms(x: np.ndarray, fs_hz: float, band_hz: tuple[float, float],
+                  sel: np.ndarray | slice = slice(None)) -> float | None:
+    """RMS of ``x`` band-passed in the bands of equal width beside ``band_hz``.
+
+    The smaller of the two (lower: ``lo - w .. lo``, upper: ``hi .. hi + w``,
+    ``w = hi - lo``; each only where it fits between 0 and Nyquist) over the
+    samples ``sel``: the in-band noise a white measurement noise would leave
+    (another mode in one side band does not raise it). None when neither fits.
+    """
+    lo, hi = band_hz
+    w = hi - lo
+    vals = []
+    for b in ((lo - w, lo), (hi, hi + w)):
+        if b[0] > 0 and b[1] < 0.45 * fs_hz:
+            y = bandpass(x, fs_hz, b)[sel]
+            vals.append(float(np.sqrt(np.mean(y * y))))
+    return min(vals) if vals else None
+
+
+def spectral_peaks(t_s: np.ndarray, x: np.ndarray, n: int = 3,
+                   fmin_hz: float | None = None) -> list[tuple[float, float]]:
+    """The ``n`` strongest spectral peaks: [(frequency Hz, relative amplitude 0-1), ...].
+
+    Amplitude spectrum (:func:`decay_window`) above ``fmin_hz`` (default 2 / duration,
+    as :func:`dominant_frequency`); peaks at least 0.25 % of the Nyquist
+    frequency apart, strongest first, amplitude relative to the strongest.
+    """
+    from scipy.signal import find_peaks
+
+    t, y, fs = uniform(np.asarray(t_s, float), np.asarray(x, float))
+    y = y - np.mean(y)
+    spec = np.abs(np.fft.rfft(y * decay_window(y.size)))
+    f = np.fft.rfftfreq(y.size, 1.0 / fs)
+    fmin = 2.0 / (t[-1] - t[0]) if fmin_hz is None else fmin_hz
+    spec[f < fmin] = 0.0
+    if not spec.any():
+        return []
+    pk, _ = find_peaks(spec, distance=max(3, spec.size // 400))
+    pk = pk[np.argsort(spec[pk])[::-1][:n]]
+    return [(float(f[k]), float(spec[k] / spec[pk[0]])) for k in pk]
+
+
+def peak_inside(t_s: np.ndarray, x: np.ndarray, band_hz: tuple[float, float]) -> bool:
+    """Whether the spectrum of ``x`` has a peak inside ``band_hz`` (a mode to isolate).
+
+    :func:`decay_window`, 4x zero padding. True when the largest amplitude between
+    ``lo`` and ``hi`` is an interior local maximum at least 10 % above the
+    spectrum at both band edges and :data:`PEAK_OVER_FLOOR` times above the
+    spectrum's median (its noise floor). A band holding only the sloping
+    flank of a mode outside it has its maximum at an edge; one holding only
+    noise has no maximum far above the floor (the largest of a few hundred
+    noise bins is ~4 times their median).
+    """
+    t, y, fs = uniform(np.asarray(t_s, float), np.asarray(x, float))
+    y = y - np.mean(y)
+    n = 4 * y.size
+    spec = np.abs(np.fft.rfft(y * decay_window(y.size), n))
+    f = np.fft.rfftfreq(n, 1.0 / fs)
+    lo, hi = band_hz
+    sel = np.flatnonzero((f >= lo) & (f <= hi))
+    if sel.size < 3:
+        return bool(sel.size and spec[sel].max() > 0)
+    s = spec[sel]
+    k = int(np.argmax(s))
+    floor = float(np.median(spec[f >= 2.0 / (t[-1] - t[0])]))
+    return bool(0 < k < s.size - 1 and s[k] > 1.1 * max(s[0], s[-1])
+                and s[k] > PEAK_OVER_FLOOR * floor)

@@ -45,7 +45,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
-from .band import band_gain, bandpass, dominant_frequency
+from .band import band_gain, bandpass, dominant_frequency, peak_inside, side_band_rms, spectral_peaks
 from .band import check_band as _check_band
 from .band import uniform as _uniform
 from .result import FitResult, Parameter, least_squares_fit
@@ -62,6 +62,9 @@ log = logging.getLogger(__name__)
 DEFAULT_BAND_FRACTION = 0.4
 #: warn when the band-pass gain at a backbone frequency falls below this.
 BAND_GAIN_WARN = 0.95
+#: extrema of the isolated mode count while their running median exceeds this
+#: many times the in-band noise (RMS beside the band): later ones are noise.
+NOISE_FACTOR = 5.0
 
 
 # ------------------------------------------------------------------ results
@@ -199,12 +202,14 @@ class DecayAnalysis:
 
 # ----------------------------------------------------------------- analysis
 def _extrema(t: np.ndarray, y: np.ndarray, raw: np.ndarray | None = None,
-             half_width: int = 1) -> tuple[np.ndarray, np.ndarray]:
+             half_width: int = 1, min_gap: int = 3) -> tuple[np.ndarray, np.ndarray]:
     """One extremum per half cycle of ``y`` (between its zero crossings).
 
     Each extremum is refined by a least-squares parabola through the
     ``2 * half_width + 1`` samples of ``raw`` (default ``y``) around it.
-    Returns times (s) and signed values, alternating in sign.
+    Half cycles shorter than ``min_gap`` samples are taken for noise
+    crossings and skipped (:func:`_min_gap`). Returns times (s) and signed
+    values, alternating in sign.
     """
     raw = y if raw is None else raw
     s = np.signbit(y)
@@ -216,7 +221,7 @@ def _extrema(t: np.ndarray, y: np.ndarray, raw: np.ndarray | None = None,
     dt = t[1] - t[0]
     tp, vp = [], []
     for i0, i1 in zip(cross[:-1], cross[1:]):
-        if i1 - i0 < 3:
+        if i1 - i0 < min_gap:
             continue
         k = i0 + int(np.argmax(np.abs(y[i0:i1])))
         if k - m < 0 or k + m >= y.size:
@@ -236,6 +241,13 @@ def _extrema(t: np.ndarray, y: np.ndarray, raw: np.ndarray | None = None,
     return tp, vp
 
 
+def _min_gap(fs: float, f_hz: float) -> int:
+    """Shortest half cycle (samples) taken for a real one: 3, or 0.3 of the mode's
+    half period when the sampling is coarse (a 1.9 kHz mode sampled at 10 kHz
+    has 2.6 samples per half cycle)."""
+    return int(min(3, max(1, int(0.3 * fs / (2.0 * f_hz)))))
+
+
 def _backbone(tp: np.ndarray, vp: np.ndarray, half_window: int) -> Backbone:
     """Local straight-line fits over 2*half_window+1 extrema."""
     h = half_window
@@ -245,7 +257,14 @@ def _backbone(tp: np.ndarray, vp: np.ndarray, half_window: int) -> Backbone:
     for k in range(h, n - h):
         sl = slice(k - h, k + h + 1)
         half_period = np.polyfit(idx, tp[sl], 1)[0]
-        slope, icpt = np.polyfit(tp[sl] - tp[k], np.log(np.abs(vp[sl])), 1)
+        with np.errstate(divide="ignore", invalid="ignore"):   # a zero extremum: dropped later
+            lv = np.log(np.abs(vp[sl]))
+        if not np.all(np.isfinite(lv)):
+            for lst in (amp, fr, ze):
+                lst.append(math.nan)
+            tt.append(tp[k])
+            continue
+        slope, icpt = np.polyfit(tp[sl] - tp[k], lv, 1)
         wd = math.pi / half_period
         ze.append(-slope / math.hypot(wd, slope))
         fr.append(wd / (2 * math.pi))
@@ -256,7 +275,8 @@ def _backbone(tp: np.ndarray, vp: np.ndarray, half_window: int) -> Backbone:
 
 def _log_decrement(vp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     a = np.abs(vp)
-    delta = np.log(a[:-2] / a[2:])
+    with np.errstate(divide="ignore", invalid="ignore"):   # zero extrema: dropped by the caller
+        delta = np.log(a[:-2] / a[2:])
     return delta, np.sqrt(a[:-2] * a[2:])
 
 
@@ -273,7 +293,10 @@ def _amplitude_dependence(delta: np.ndarray, amp: np.ndarray) -> AmplitudeDepend
     r = z - A @ coef
     dof = z.size - 2
     s2 = float(r @ r) / dof
-    cov = s2 * np.linalg.inv(A.T @ A)
+    try:
+        cov = s2 * np.linalg.inv(A.T @ A)
+    except np.linalg.LinAlgError:              # all cycles at one amplitude: no slope
+        return None
     se = math.sqrt(cov[1, 1])
     tstat = coef[1] / se if se > 0 else math.inf
     p = float(2 * student.sf(abs(tstat), dof))
@@ -355,18 +378,32 @@ def analyse_trace(t_s: np.ndarray, x: np.ndarray, band: tuple[float, float] | No
     given = band is not None
     if given:
         lo, hi = _check_band(band, fs)
+        if not peak_inside(t, xv, (lo, hi)):
+            raise InputError(_no_mode(t, xv, (lo, hi), "the spectrum has no peak inside it"))
     else:
         fp = dominant_frequency(t, xv)
         lo, hi = fp * (1 - DEFAULT_BAND_FRACTION), min(fp * (1 + DEFAULT_BAND_FRACTION), 0.45 * fs)
         if fp <= 0 or lo >= hi:
             raise InputError("not a decay: no oscillation found in the trace")
+    try:
+        return _analyse(t, xv, fs, (lo, hi), given, kind, unit, half_window)
+    except InputError as exc:
+        if given and str(exc).startswith("not a decay"):
+            raise InputError(_no_mode(t, xv, (lo, hi), str(exc))) from None
+        raise
+
+
+def _analyse(t, xv, fs, band, given, kind, unit, half_window) -> DecayAnalysis:
+    """:func:`analyse_trace` on a uniform trace once the band (Hz) is known."""
+    lo, hi = band
     yf = bandpass(xv, fs, (lo, hi))
     trim = 4.0 / (hi - lo) if given else 0.0    # band-pass edge ringing, s
     keep = (t >= t[0] + trim) & (t <= t[-1] - trim)
     if keep.sum() < 20:
         raise InputError(f"trace too short ({t[-1] - t[0]:.3g} s) for the band {lo:.4g}:{hi:.4g} Hz")
     hw = max(1, int(round(fs / (8.0 * 0.5 * (lo + hi)))))   # +-1/8 period
-    tp, vp = _extrema(t[keep], yf[keep], half_width=hw)
+    gap = _min_gap(fs, 0.5 * (lo + hi))
+    tp, vp = _extrema(t[keep], yf[keep], half_width=hw, min_gap=gap)
     if tp.size < 6:
         raise InputError(f"not a decay: only {tp.size // 2} oscillation cycles found "
                          f"in the band {lo:.4g}:{hi:.4g} Hz")
@@ -377,6 +414,9 @@ def analyse_trace(t_s: np.ndarray, x: np.ndarray, band: tuple[float, float] | No
     step = max(1, int(fs / (40.0 * hi))) if given else 1   # band-limited: 40 samples/cycle do
     tw, yw = (t[keep][::step], yf[keep][::step]) if given else (t, xv)
     fit = _sinusoid_fit(tw, yw, f0, z0, unit)
+    if given:
+        _check_fit_in_band(fit, t, xv, (lo, hi))
+        tp, vp = _above_noise(tp, vp, xv, fs, (lo, hi), _tail(keep))
     filtered = given                             # backbone from the band-passed signal?
     if given:                                    # band-passed residual is coloured:
         ratio = max(1.0, 0.5 * fs / step / (hi - lo))   # ~ samples per independent one
@@ -385,11 +425,13 @@ def analyse_trace(t_s: np.ndarray, x: np.ndarray, band: tuple[float, float] | No
         r2 = 1.0 - np.var(fit.residual) / np.var(xv)
         filtered = r2 < 0.9
         if r2 >= 0.9:                            # one dominant mode: refine on the raw signal
-            tp, vp = _extrema(t, yf, raw=xv - fit.value("offset"), half_width=hw)
+            tp, vp = _extrema(t, yf, raw=xv - fit.value("offset"), half_width=hw,
+                              min_gap=gap)
         else:                                    # several modes: filtered, edges trimmed
             trim = 4.0 / (hi - lo)
             keep = (t >= t[0] + trim) & (t <= t[-1] - trim)
-            tp, vp = _extrema(t[keep], yf[keep], half_width=hw)
+            tp, vp = _extrema(t[keep], yf[keep], half_width=hw, min_gap=gap)
+            tp, vp = _above_noise(tp, vp, xv, fs, (lo, hi), _tail(keep))
             log.warning("the trace holds more than one mode (R^2 %.2f of one damped "
                         "sinusoid); consider --band", r2)
         if tp.size < 6:
@@ -398,6 +440,75 @@ def analyse_trace(t_s: np.ndarray, x: np.ndarray, band: tuple[float, float] | No
     an = _assemble(fit, tw, yw, tp, vp, delta, damp, (lo, hi) if given else None,
                    kind, unit, half_window)
     return _band_edge_check(an, fs, (lo, hi)) if filtered else an
+
+
+def _no_mode(t, x, band, why: str) -> str:
+    """One line: no mode in ``band``, and where the spectrum's strongest peaks are."""
+    peaks = spectral_peaks(t, x, n=3)
+    where = ", ".join(f"{f:.4g} Hz" for f, _ in peaks) or "none found"
+    return (f"no mode in the band {band[0]:.4g}:{band[1]:.4g} Hz ({why}); the spectrum's "
+            f"strongest peaks are at {where}")
+
+
+def _check_fit_in_band(fit: FitResult, t, x, band) -> None:
+    """The band-passed fit must be a mode of the band: frequency inside, bandwidth narrower.
+
+    A damped sinusoid fitted to a band holding no mode takes the leakage of
+    one outside (its frequency lands outside the band) or the filter's own
+    ringing (a half-power bandwidth ``2 zeta f`` as wide as the band).
+    """
+    lo, hi = band
+    f, z = fit.value("frequency_hz"), fit.value("zeta")
+    if not (lo <= f <= hi):
+        raise InputError(_no_mode(t, x, band, f"the fitted oscillation is at {f:.4g} Hz"))
+    if not (2.0 * abs(z) * f < hi - lo):
+        raise InputError(_no_mode(t, x, band, f"the fitted damping ratio {z:.3g} is as wide "
+                                              "as the band: the filter's own ringing"))
+
+
+def _tail(keep: np.ndarray) -> np.ndarray:
+    """Sample indices of the last quarter of the analysed window ``keep`` (bool mask)."""
+    idx = np.flatnonzero(keep)
+    return idx[3 * idx.size // 4:]
+
+
+def _above_noise(tp, vp, x, fs, band, tail: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Extrema before the isolated mode sinks into the in-band noise.
+
+    Noise: :func:`band.side_band_rms` of ``x`` over the samples ``tail`` (the
+    last quarter of the analysed window, where a decay recorded to its end
+    is smallest). The extrema end at the first whose running median of five
+    |extrema| falls below :data:`NOISE_FACTOR` times it.
+    """
+    if tp.size < 5:
+        return tp, vp
+    sigma = side_band_rms(x, fs, band, sel=tail)
+    if sigma is None or not sigma > 0:
+        return tp, vp
+    from scipy.ndimage import median_filter
+    med = median_filter(np.abs(vp), size=5, mode="nearest")
+    low = np.flatnonzero(med < NOISE_FACTOR * sigma)
+    if low.size == 0:
+        return tp, vp
+    n = int(low[0])
+    log.info("backbone: %d of %d extrema below %g x the in-band noise (%.3g) dropped",
+             tp.size - n, tp.size, NOISE_FACTOR, sigma)
+    return tp[:n], vp[:n]
+
+
+def _warn(fit: FitResult, msg: str) -> FitResult:
+    log.warning(msg)
+    return fit.with_warning(msg)
+
+
+def _finite_backbone(bb: Backbone) -> tuple[Backbone, int]:
+    """The backbone without points where any estimate is not finite; (backbone, number dropped)."""
+    ok = (np.isfinite(bb.t_s) & np.isfinite(bb.amplitude) & np.isfinite(bb.frequency_hz)
+          & np.isfinite(bb.damping_ratio))
+    if ok.all():
+        return bb, 0
+    return Backbone(bb.t_s[ok], bb.amplitude[ok], bb.frequency_hz[ok], bb.damping_ratio[ok]), \
+        int((~ok).sum())
 
 
 def _band_edge_check(an: DecayAnalysis, fs: float, band: tuple[float, float]) -> DecayAnalysis:
@@ -428,14 +539,29 @@ def _assemble(fit, tw, yw, tp, vp, delta, damp, band, kind, unit, half_window) -
         raise InputError(f"not a decay: the fitted oscillation ({amp0:.3g} {unit}) is not "
                          f"well above the residual ({rms:.3g} {unit})".replace("  ", " "))
     zse = fit.stderr("zeta")
+    if not all(math.isfinite(v) for v in (f, z, a, b, c, zse, fit.stderr("frequency_hz"))):
+        raise InputError(f"the damped-sinusoid fit does not determine the decay (frequency "
+                         f"{f:.4g} Hz, damping ratio {z:.3g} +- {zse:.2g}): the trace holds no "
+                         "resolvable decay" + (f" in the band {band[0]:.4g}:{band[1]:.4g} Hz"
+                                               if band else ""))
     if not (z > 0 and z > 2 * zse):
         raise InputError(f"not a decay: the amplitude does not decrease (damping ratio "
                          f"{z:.3g} +- {zse:.2g})")
     wn = 2 * math.pi * f / math.sqrt(1 - z * z)
     x0 = amp0 * math.sqrt(1 - z * z)
     phase = math.atan2(-b, a)
-    bb = _backbone(tp, vp, half_window)
+    bb, dropped = _finite_backbone(_backbone(tp, vp, half_window))
+    ok = np.isfinite(delta) & np.isfinite(damp)
+    delta, damp = delta[ok], damp[ok]
     dep = _amplitude_dependence(delta, damp)
+    if dep is not None and not all(math.isfinite(v) for v in (
+            dep.zeta_0, dep.slope, dep.slope_stderr, dep.p_value, dep.relative_change)):
+        dep = None
+        fit = _warn(fit, "the amplitude-dependence test of the per-cycle damping failed "
+                         "(non-finite slope); it is left out of the record")
+    if dropped or not ok.all():
+        fit = _warn(fit, f"{dropped} backbone point(s) and {int((~ok).sum())} per-cycle log "
+                         "decrement(s) were not finite and are left out")
     log.info("decay: f_d %.6g Hz, zeta %.4g, %d backbone points", f, z, bb.t_s.size)
     return DecayAnalysis(period_s=1.0 / f, frequency_hz=f, natural_frequency_hz=wn / (2 * math.pi),
                          damping_ratio=z, x0=x0, phase_rad=phase, offset=c, residual_rms=rms,

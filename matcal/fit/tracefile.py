@@ -6,6 +6,7 @@ from, and the signal kind and unit guessed from the column name). Used by
 """
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -14,6 +15,8 @@ import numpy as np
 from ..errors import InputError
 
 __all__ = ["Trace", "read_trace", "check_series", "KINDS"]
+
+log = logging.getLogger(__name__)
 
 KINDS = ("displacement", "velocity", "acceleration")
 _TIME_NAMES = ("t_s", "time_s", "t", "time", "seconds", "s")
@@ -64,6 +67,9 @@ def read_trace(path: str | Path, column: str | None = None,
     InputError
         Missing/unreadable file, no time column, ambiguous or non-numeric
         signal column, fewer than 20 samples, non-increasing time.
+
+    Rows whose time or signal is missing or not finite (a lost frame, an
+    empty cell) are dropped with a warning that says how many.
     """
     import pandas as pd
 
@@ -102,6 +108,9 @@ def read_trace(path: str | Path, column: str | None = None,
     t = df[time_column].to_numpy(float)
     x = df[column].to_numpy(float)
     ok = np.isfinite(t) & np.isfinite(x)
+    if not ok.all():
+        log.warning("%s: %d of %d rows with a missing or non-finite time or %s dropped",
+                    p.name, int((~ok).sum()), ok.size, column)
     t, x = t[ok], x[ok]
     check_series(t, x, p.name)
     kind, unit = _kind_unit(column)

@@ -187,6 +187,11 @@ def calibrate_damping(media, specimens=(), *, band=None, model: str = "rayleigh"
     inputs = media + ([str(modulus)] if isinstance(modulus, (str, Path)) else [])
     rec = _record(media, analyses, extras, specs, (E, E_std, src), model, result, points, check,
                   inputs, command or "matcal fit-damping " + " ".join(media))
+    from ..record.finite import drop_nonfinite
+    rec, bad = drop_nonfinite(rec)          # a failed sub-estimate must not cost the run
+    if bad:
+        _say(progress, f"warning: {len(bad)} non-finite value(s) left out of the record (null): "
+                       f"{', '.join(bad[:4])}{' ...' if len(bad) > 4 else ''}")
     return DampingResult(rec, tuple(analyses), result, check, times)
 
 
