@@ -26,7 +26,7 @@ from ..errors import MatcalError
 __all__ = ["main", "build_parser", "check_outputs", "join_dash_values"]
 
 #: command-group modules, in help order; a missing one is skipped.
-GROUPS = ("simulate", "synth", "fit_modulus", "fit_damping", "plan", "report", "fsi", "demo")
+GROUPS = ("simulate", "synth", "fit_modulus", "fit_damping", "plan", "report", "fsi", "sweep", "demo")
 
 
 class _Parser(argparse.ArgumentParser):
