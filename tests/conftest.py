@@ -68,3 +68,16 @@ def box_mesh(r, z, solids: dict):
         "axis": lambda x: np.isclose(x[0], r[0]), "wall": lambda x: np.isclose(x[0], r[-1]),
         "bottom": lambda x: np.isclose(x[1], z[0]), "top": lambda x: np.isclose(x[1], z[-1])})
     return TaggedMesh(m)
+
+
+def write_decay_trace(path, zeta: float = 0.02, f_hz: float = 2.4, duration_s: float = 4.0,
+                      fs_hz: float = 200.0, amplitude_mm: float = 10.0, seed: int = 0):
+    """A CSV tip trace ``t_s,x_mm`` of a free decay with known damping ratio (mm, s)."""
+    import numpy as np
+
+    t = np.arange(0.0, duration_s, 1.0 / fs_hz)
+    w = 2 * np.pi * f_hz
+    x = amplitude_mm * np.exp(-zeta * w * t) * np.cos(w * np.sqrt(1 - zeta ** 2) * t)
+    x = x + np.random.default_rng(seed).normal(0.0, 0.01, t.size)
+    Path(path).write_text("t_s,x_mm\n" + "\n".join(f"{a:.6f},{b:.6f}" for a, b in zip(t, x)))
+    return Path(path)

@@ -260,7 +260,9 @@ def _sha256(path: str, name: str, cache: dict) -> str:
 
     if path not in cache:
         if not Path(path).is_file():
-            what = {"media": "media", "specimen": "specimen file"}.get(name, f"{name} file")
+            what = {"media": "media", "specimen": "specimen file",
+                    "calibration": "calibration record", "modulus": "modulus record",
+                    "margin_calibration": "margin calibration record"}.get(name, f"{name} file")
             raise InputError(f"{what} not found: {path}")
         cache[path] = sha256_file(path)
     return cache[path]
