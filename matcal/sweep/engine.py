@@ -390,6 +390,8 @@ def run_sweep(spec: SweepSpec, out, *, scheduler: str | None = None, workers: in
             _run_sequential(todo, out, rows, tracker, flush)
         elif todo:
             _run_dask(todo, out, rows, tracker, flush, client)
+        else:
+            tracker.report(0, force=True)
     finally:
         if owned is not None:
             owned.close()
