@@ -21,6 +21,15 @@ def test_demo_recovers_the_bundled_truth(tmp_path, capsys):
     assert dam["parameters"]["alpha"]["value"] == pytest.approx(t95["alpha_1_s"], rel=0.10)
     assert dam["parameters"]["beta"]["value"] == pytest.approx(t95["beta_s"], rel=0.10)
     assert (out / "moldstar30-modulus" / "report.html").stat().st_size > 10_000
+    # the damping report shows both decays: title, summary and the decay figure
+    html = (out / "moldstar30-damping" / "report.html").read_text()
+    title = html.split("<h1>")[1].split("</h1>")[0]
+    assert "moldstar30-decay-95" in title and "moldstar30-decay-85" in title
+    assert "95 mm and 85 mm free of the clamp" in html
+    assert "Each decay: 95 mm free: T = " in html and "; 85 mm free: T = " in html
+    assert "<b>Free decays.</b>" in html
+    labels = [d["label"] for d in dam["series"]["decays"]]
+    assert labels == ["95 mm free (moldstar30_decay95.mp4)", "85 mm free (moldstar30_decay85.mp4)"]
     assert "demo finished" in capsys.readouterr().out
     # a second run refuses to overwrite without --force, and leaves the records intact
     before = (out / "moldstar30-modulus" / "calibration.json").read_bytes()

@@ -337,9 +337,24 @@ def _record(media, analyses, extras, specs, modulus, model, result, points, chec
               "envelope": {"x0": an.x0, "zeta": an.damping_ratio, "omega_rad_s": an.omega_rad_s,
                            "t0_s": float(an.t_s[0]), "offset": an.offset},
               "cycle_amplitude": an.log_decrement_amplitude, "log_decrement": an.log_decrement}
+    if len(analyses) > 1:
+        series["decays"] = _decay_series(analyses, specs, media)
     return build_record(spec_arg, "decay", model=model_block, parameters=params, fit=fit,
                         measurement=meas, diagnosis=_diagnosis_block(extras), inputs=inputs,
                         command=command, series=series)
+
+
+def _decay_series(analyses, specs, media) -> list:
+    """Report series of each decay of a joint fit (downsampled), labelled by its free length."""
+    from ..record import decay_series, downsample_series
+
+    out = []
+    for i, (an, m) in enumerate(zip(analyses, media)):
+        sp = specs[i] if specs and len(specs) == len(analyses) else None
+        label = (f"{sp.geometry.free_length_mm:g} mm free ({Path(str(m)).name})" if sp is not None
+                 else Path(str(m)).name)
+        out.append(dict(downsample_series(decay_series(an)), label=label))
+    return out
 
 
 def _modulus_parameter(E: float, E_std: float | None, src: str) -> dict:

@@ -174,11 +174,11 @@ def downsample_series(series: Mapping, max_points: int = MAX_POINTS,
     of that array (its smallest and largest value in each of
     ``max_points / 2`` equal buckets), so an oscillation of many cycles keeps
     its envelope instead of aliasing; other groups are thinned at a uniform
-    stride. Scalars, strings and dicts pass through. Floats are kept to 7
-    significant digits.
+    stride. Scalars, strings, dicts and lists of dicts pass through (a block
+    per decay is thinned on its own). Floats are kept to 7 significant digits.
     """
     arrays = {k: v for k, v in series.items()
-              if not isinstance(v, (str, Mapping)) and np.ndim(v) >= 1}
+              if not isinstance(v, (str, Mapping)) and not _is_blocks(v) and np.ndim(v) >= 1}
     picks = {}
     for key in [k for k in envelope_keys if k in arrays] + list(arrays):
         n = len(arrays[key])
@@ -196,6 +196,11 @@ def downsample_series(series: Mapping, max_points: int = MAX_POINTS,
         else:
             out[k] = to_plain(v)
     return out
+
+
+def _is_blocks(v) -> bool:
+    """A list of dicts (e.g. ``series["decays"]``, one block per decay): passed through."""
+    return isinstance(v, (list, tuple)) and len(v) > 0 and isinstance(v[0], Mapping)
 
 
 def _minmax_rows(a: np.ndarray, max_points: int) -> np.ndarray:

@@ -12,7 +12,7 @@ import numpy as np
 
 from .style import COLORS, _figure, _rc, _save
 
-__all__ = ["envelope_curve", "plot_decay", "plot_log_decrement", "plot_backbone",
+__all__ = ["envelope_curve", "plot_decay", "plot_decays", "plot_log_decrement", "plot_backbone",
            "plot_modal_damping"]
 
 
@@ -61,6 +61,39 @@ def plot_decay(t_s, trace, path, fit=None, envelope: Mapping | None = None, unit
         top.set(ylabel=_label(what, unit), title=title if envelope or fit is not None else "Free decay")
         top.legend(loc="upper right")
         _log_peaks(bot, t, x - off, e, unit)
+        return _save(fig, path)
+
+
+def plot_decays(decays, path, unit: str = "mm",
+                title: str = "Free decays and fitted envelopes") -> Path:
+    """Several decays (e.g. two free lengths of one strip), one row each: trace, fit, envelope.
+
+    Parameters
+    ----------
+    decays : sequence of dict
+        Each with ``t_s`` (nt,) s, ``trace`` (nt,) ``unit``, optional
+        ``trace_fit`` (nt,), ``envelope`` (see :func:`envelope_curve`) and
+        ``label`` (the row's title, e.g. ``"95 mm free"``).
+    """
+    with _rc():
+        fig, ax = _figure(7.0, 2.4 * len(decays) + 0.6, nrows=len(decays))
+        for row, d in zip(ax[:, 0], decays):
+            t, x = np.asarray(d["t_s"], float), np.asarray(d["trace"], float)
+            env = d.get("envelope")
+            row.plot(t, x, ".", ms=2.2, color=COLORS["measured"], label="measured")
+            if d.get("trace_fit") is not None and _resolved(t, env):
+                row.plot(t, np.asarray(d["trace_fit"], float), "-", lw=1.0, color=COLORS["model"],
+                         label="fitted damped sinusoid")
+            if env:
+                e, off = envelope_curve(t, env), float(env.get("offset", 0.0))
+                row.plot(t, off + e, "-", lw=1.6, color=COLORS["envelope"],
+                         label=f"envelope, ζ = {float(env['zeta']):.4g}")
+                row.plot(t, off - e, "-", lw=1.6, color=COLORS["envelope"])
+            what = "tip displacement" if unit in ("mm", "m", "um", "µm", "px") else "signal"
+            row.set(ylabel=_label(what, unit), title=d.get("label", ""))
+            row.legend(loc="upper right")
+        ax[-1, 0].set(xlabel="time (s)")
+        fig.suptitle(title)
         return _save(fig, path)
 
 

@@ -106,7 +106,12 @@ def _decay_figures(record, s, out):
     figs = []
     unit = _trace_unit(record, s)
     t, x = _arr(s, "t_s"), _arr(s, "trace")
-    if t is not None and x is not None:
+    several = [d for d in s.get("decays") or [] if isinstance(d, Mapping) and d.get("trace")]
+    if len(several) > 1:
+        figs.append(("Free decays", plots.plot_decays(several, out / "decay.png", unit=unit),
+                     "Each decay: measured trace, fitted damped sinusoid and its exponential "
+                     "envelope."))
+    elif t is not None and x is not None:
         figs.append(("Free decay", plots.plot_decay(t, x, out / "decay.png", fit=_arr(s, "trace_fit"),
                                                    envelope=s.get("envelope"), unit=unit),
                      "Measured trace, fitted damped sinusoid and its exponential envelope."))

@@ -117,7 +117,8 @@ def render_html(rec: Mapping, figures: list, notes=()) -> str:
     """The report page (a string) for a record and its rendered figures."""
     e = escape
     sp = rec["specimen"]
-    title = f"matcal calibration — {sp['name'] if sp else 'measurement only'} ({rec['test']})"
+    names = [x["name"] for x in rec.get("specimens") or ([sp] if sp else [])]
+    title = f"matcal calibration — {' + '.join(names) or 'measurement only'} ({rec['test']})"
     body = [f"<h1>{e(title)}</h1>",
             f"<p class='sub'>{e(rec['provenance']['created'])} · matcal "
             f"{e(rec['provenance']['matcal_version'])} · schema {e(rec['schema'])}</p>",

@@ -23,13 +23,13 @@ Functions
 """
 from __future__ import annotations
 
-from .decayplots import (envelope_curve, plot_backbone, plot_decay, plot_log_decrement,
-                         plot_modal_damping)
+from .decayplots import (envelope_curve, plot_backbone, plot_decay, plot_decays,
+                         plot_log_decrement, plot_modal_damping)
 from .fitplots import _shares, plot_budget, plot_diagnosis  # noqa: F401  (_shares: text, html)
 from .sagplots import mm_to_px, plot_centerlines, plot_overlay, plot_residual
 from .style import COLORS
 
-__all__ = ["mm_to_px", "plot_overlay", "plot_centerlines", "plot_residual", "plot_decay",
+__all__ = ["mm_to_px", "plot_overlay", "plot_centerlines", "plot_residual", "plot_decay", "plot_decays",
            "plot_log_decrement", "plot_backbone", "plot_modal_damping", "plot_budget",
            "plot_diagnosis",
            "envelope_curve", "COLORS"]

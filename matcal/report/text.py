@@ -219,8 +219,17 @@ def _what_was_measured(rec) -> str:
     g, m = sp["geometry"], rec["model"]
     model = ", ".join(v for v in (m["kinematics"], m["material"],
                                   m["plane"] and f"plane {m['plane']}") if v)
+    specs = rec.get("specimens") or [sp]
+    free = [x["geometry"]["length_mm"] - x["geometry"]["clamp_mm"] for x in specs]
+    if len(specs) > 1:
+        what = (f"{len(specs)} free lengths of {sp['material']['name']} "
+                f"({', '.join(repr(x['name']) for x in specs)}: "
+                f"{' and '.join(f'{f:g} mm' for f in free)} free of the clamp, "
+                f"{g['width_mm']:g} × {g['thickness_mm']:g} mm), fitted jointly")
+        return (f"{test} of {what}{src} with a {model or 'the'} model"
+                f" ({rec['fit']['n_points']} points).")
     return (f"{test} of '{sp['name']}' ({sp['material']['name']}, {g['length_mm']:g} × "
-            f"{g['width_mm']:g} × {g['thickness_mm']:g} mm, {g['length_mm'] - g['clamp_mm']:g} mm "
+            f"{g['width_mm']:g} × {g['thickness_mm']:g} mm, {free[0]:g} mm "
             f"free of the clamp){src}, fitted with a {model or 'the'} model"
             f" ({rec['fit']['n_points']} points).")
 
@@ -249,19 +258,39 @@ def summary_lines(rec: Mapping) -> list:
     return lines
 
 
+def _period_text(m) -> str | None:
+    """``T = ... s (frequency ... Hz), damping ratio ζ = ...`` of one decay's measurement."""
+    if not m.get("period_s"):
+        return None
+    z, sz, st = m.get("damping_ratio"), m.get("damping_ratio_stderr"), m.get("period_stderr_s")
+    T = (format_value(m["period_s"], st, "s") if st else f"{m['period_s']:.5g} s")
+    zt = format_value(z, sz, "") if (z is not None and sz) else (f"{z:.4g}" if z is not None else None)
+    return (f"T = {T} (frequency {1 / m['period_s']:.5g} Hz)"
+            + (f", damping ratio ζ = {zt}" if zt is not None else ""))
+
+
 def _measurement_lines(rec):
     m, f, out = rec["measurement"], rec["fit"], []
-    if m.get("period_s"):
-        z, sz, st = m.get("damping_ratio"), m.get("damping_ratio_stderr"), m.get("period_stderr_s")
-        T = (format_value(m["period_s"], st, "s") if st else f"{m['period_s']:.5g} s")
-        zt = format_value(z, sz, "") if (z is not None and sz) else (f"{z:.4g}" if z is not None else None)
-        out.append(f"Period T = {T} (frequency {1 / m['period_s']:.5g} Hz)"
-                   + (f", damping ratio ζ = {zt}." if zt is not None else "."))
+    decays, specs = m.get("decays") or [], rec.get("specimens") or []
+    if len(decays) > 1:
+        parts = []
+        for i, d in enumerate(decays):
+            sp = specs[i] if len(specs) == len(decays) else None
+            label = (f"{sp['geometry']['length_mm'] - sp['geometry']['clamp_mm']:g} mm free"
+                     if sp else f"decay {i + 1}")
+            txt = _period_text(d)
+            if txt:
+                parts.append(f"{label}: {txt}")
+        if parts:
+            out.append("Each decay: " + "; ".join(parts) + ".")
+    elif _period_text(m):
+        out.append(f"Period {_period_text(m)}.")
     bb = m.get("backbone")
     if bb and len(bb["amplitude"]) >= 2:
         a, z = np.asarray(bb["amplitude"], float), np.asarray(bb["damping_ratio"], float)
-        out.append(f"Cycle by cycle, over amplitudes {np.nanmin(a):.3g}–{np.nanmax(a):.3g}, the damping "
-                   f"ratio ranges {np.nanmin(z):.4g}–{np.nanmax(z):.4g} (see the backbone).")
+        first = " of the first decay" if len(decays) > 1 else ""
+        out.append(f"Cycle by cycle{first}, over amplitudes {np.nanmin(a):.3g}–{np.nanmax(a):.3g}, "
+                   f"the damping ratio ranges {np.nanmin(z):.4g}–{np.nanmax(z):.4g} (see the backbone).")
     dep = m.get("amplitude_dependence")
     if m.get("amplitude_dependent") is True and isinstance(dep, Mapping):
         out.append(f"The damping is amplitude-dependent: ζ changes by "
