@@ -58,3 +58,20 @@ def test_unknown_and_missing_keys(tmp_path):
         load_specimen(p)
     with pytest.raises(InputError, match="not found"):
         load_specimen(tmp_path / "nope.toml")
+
+
+def test_specimen_doc_lists_every_key_and_the_module_points_to_it():
+    """docs/specimen.md (named in matcal.specimen's docstring) has one table row per key."""
+    import dataclasses
+    import re
+
+    import matcal.specimen as ms
+    from conftest import REPO
+    doc = REPO / "docs" / "specimen.md"
+    assert "docs/specimen.md" in ms.__doc__ and doc.is_file()
+    rows = set(re.findall(r"^\| `([a-z0-9_.]+)` \|", doc.read_text(), flags=re.M))
+    keys = {"name"} | {f"{sec}.{f.name}" for sec, cls in (("material", ms.Material),
+                                                          ("geometry", ms.Geometry),
+                                                          ("setup", ms.Setup))
+                       for f in dataclasses.fields(cls)}
+    assert rows == keys
