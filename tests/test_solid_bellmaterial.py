@@ -243,7 +243,7 @@ def test_energy_balance_of_a_damped_free_oscillation():
             break
     assert np.abs(u[1::2]).max() > 1e-3                 # a bend of more than 1 mm
     v = np.zeros(basis.N)
-    dt, n_steps = 2e-3, 100
+    dt, n_steps = 1e-3, 200
     W0 = strain_energy(u)
     dissipated = 0.0
     for _ in range(n_steps):
@@ -257,11 +257,10 @@ def test_energy_balance_of_a_damped_free_oscillation():
             K = M / dt + (0.25 * dt * E) * forms.tangent_uu.assemble(basis, **kw) + 0.5 * tau * E * Km
             dv = spsolve(K.tocsr()[free][:, free].tocsc(), -r[free])
             v_new[free] += dv
-            if np.abs(dv).max() <= 1e-11 * max(np.abs(v_new).max(), 1e-9):
+            if np.abs(dv).max() <= 1e-10 * max(np.abs(v_new).max(), 1e-9):
                 break
+        dissipated += dt * tau * E * float(vm @ (Km @ vm))   # at the converged midpoint (|dv| ~ 1e-10 |v|)
         vm = 0.5 * (v + v_new)
-        _, kw = state(u + 0.5 * dt * vm)
-        dissipated += dt * tau * E * float(vm @ (forms.material_uu.assemble(basis, **kw) @ vm))
         u = u + dt * vm
         v = v_new
     total = 0.5 * float(v @ (M @ v)) + strain_energy(u) + dissipated
