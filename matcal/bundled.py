@@ -38,7 +38,9 @@ def bundled_path(*parts: str) -> Path:
         raise InputError(f"bundled file matcal/{'/'.join(parts)} not found in this "
                          f"installation of matcal ({files('matcal')})")
     path = Path(str(res))
-    if not path.exists():       # a zip import: resources without a file system path
+    if path.exists():
+        path = path.resolve()  # a checkout: the real data/, calibrations/ (as in the README)
+    else:                    # a zip import: resources without a file system path
         raise InputError(f"bundled file matcal/{'/'.join(parts)} is not on the file system "
                          "(install matcal unzipped)")
     return path

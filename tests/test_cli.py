@@ -38,6 +38,7 @@ def _commands(tmp_path):
                      "--out", "{out}"],
         "demo": ["demo", "--out", "{out}"],
         "report": ["report", str(cal / "modulus/calibration.json"), "--out", "{out}"],
+        "sweep": ["sweep", str(tmp_path / "spec.toml"), "--out", "{out}"],
     }, {
         "synth": ["synth", "sag", str(sp / "moldstar30_sag.toml"), "--E", "1e6", "--out", "{out}"],
         "simulate static": ["simulate", "static", str(sp / "moldstar30_sag.toml"), "--E", "1e6",
@@ -48,7 +49,7 @@ def _commands(tmp_path):
     }
 
 
-DIR_COMMANDS = ["fit-modulus", "fit-damping", "fsi fin", "fsi bell", "demo", "report"]
+DIR_COMMANDS = ["fit-modulus", "fit-damping", "fsi fin", "fsi bell", "demo", "report", "sweep"]
 FILE_COMMANDS = ["synth", "simulate static", "simulate modal", "plan"]
 
 
