@@ -21,6 +21,7 @@ Boundary names
 from __future__ import annotations
 
 import logging
+import threading
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -51,20 +52,36 @@ class TaggedMesh:
     info: dict = field(default_factory=dict)
 
 
+_GMSH_LOCK = threading.Lock()   # gmsh has one global session per process
+
+
 class _Gmsh:
-    """Context manager: an initialised, silent gmsh session."""
+    """Context manager: an initialised, silent gmsh session (one at a time per process).
+
+    Outside the main thread (e.g. a Dask worker's task thread) gmsh is started
+    without its Ctrl-C handler: Python allows signal handlers only in the main thread.
+    """
 
     def __enter__(self):
         import gmsh
 
-        gmsh.initialize(readConfigFiles=False)
-        gmsh.option.setNumber("General.Terminal", 0)
-        gmsh.option.setNumber("General.NumThreads", 1)
+        _GMSH_LOCK.acquire()
+        try:
+            gmsh.initialize(readConfigFiles=False,
+                            interruptible=threading.current_thread() is threading.main_thread())
+            gmsh.option.setNumber("General.Terminal", 0)
+            gmsh.option.setNumber("General.NumThreads", 1)
+        except BaseException:
+            _GMSH_LOCK.release()
+            raise
         self.gmsh = gmsh
         return gmsh
 
     def __exit__(self, *exc):
-        self.gmsh.finalize()
+        try:
+            self.gmsh.finalize()
+        finally:
+            _GMSH_LOCK.release()
         return False
 
 

@@ -270,7 +270,8 @@ def _bell_setup(p: dict):
     from ..fsi.gait import Gait
 
     gait = Gait(**{k: p[k] for k in GAIT_FIELDS if p.get(k) is not None})
-    return dataclasses.replace(BellSetup(), gait=gait)
+    kw = {k: p[k] for k in ("solid_law", "bell_file") if p.get(k) is not None}
+    return dataclasses.replace(BellSetup(), gait=gait, **kw)
 
 
 def _check_bell(p: dict) -> None:
@@ -279,9 +280,9 @@ def _check_bell(p: dict) -> None:
 
     _check_fsi(p)
     _check_file(p, "margin_calibration", "margin calibration record")
-    _bell_setup(p)
+    _check_file(p, "bell_file", "bell specimen file")
     margin = load_record(p["margin_calibration"]) if p.get("margin_calibration") else None
-    check_bell(_record(p), margin)
+    check_bell(_record(p), margin, _bell_setup(p))
     if p.get("max_steps") is not None and p["max_steps"] < 1:
         raise InputError(f"max_steps must be >= 1, got {p['max_steps']}")
 
@@ -305,6 +306,9 @@ def _run_bell(p: dict, out: Path) -> dict:
 BELL = Kind("bell", {
     **_FSI, "margin_calibration": Param("path", doc="record of the margin material"),
     "max_steps": Param("int", doc="stop after this many steps"),
+    "solid_law": Param("str", choices=("homogenised", "isotropic"),
+                       doc="six-fin homogenised bell law (default) or the records' isotropic law"),
+    "bell_file": Param("path", doc="bell specimen file (fins, membranes)"),
     **{k: Param("float", doc=f"gait {k}") for k in GAIT_FIELDS}},
     _run_bell, _check_bell, ("fz_peak_N", "fz_impulse_Ns", "margin_travel_mm"),
     "the axisymmetric bell FSI case")
