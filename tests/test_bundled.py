@@ -19,12 +19,15 @@ try:
 except ModuleNotFoundError:          # Python 3.10
     import tomli as tomllib
 
-#: What `matcal demo` and the bell's default margin read, relative to the package.
+#: What `matcal demo`, the bell's default margin and the Quickstart read, relative to the package.
 NEEDED = ["data/manifest.json", "data/moldstar30_sag.jpg", "data/moldstar30_decay95.mp4",
           "data/moldstar30_decay85.mp4", "data/specimens/moldstar30_sag.toml",
           "data/specimens/moldstar30_decay95.toml", "data/specimens/moldstar30_decay85.toml",
           "calibrations/ecoflex30/damping/calibration.json",
-          "calibrations/ecoflex30/modulus/calibration.json"]
+          "calibrations/ecoflex30/modulus/calibration.json",
+          # the Quickstart's real trace travels with its licence and provenance
+          "data/traces/ladisk_bar_accel.csv", "data/traces/LICENSE-ladisk",
+          "data/traces/README.md"]
 
 
 def test_bundled_folders_are_the_checkouts():
