@@ -125,3 +125,18 @@ def test_modulus_only_record_warns_undamped(fake_run, tmp_path, capsys):
                  "--out", str(tmp_path / "o")]) == 0
     warn = [ln for ln in capsys.readouterr().err.splitlines() if "warning" in ln]
     assert len(warn) == 1 and "has no damping" in warn[0] and str(rec) in warn[0]
+
+
+def test_interrupt_names_the_partial_outputs(monkeypatch, tmp_path, capsys):
+    import matcal.pipeline as pl
+
+    def stopped(record, **kw):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(pl, "run_fin", stopped)
+    out = tmp_path / "o"
+    code = main(["fsi", "fin", "--calibration", str(CAL / "moldstar30/damping/calibration.json"),
+                 "--cycles", "0.1", "--out", str(out)])
+    err = capsys.readouterr().err.splitlines()
+    assert code == 130 and err[-1] == "matcal: interrupted"
+    assert f"outputs so far in {out / '.matcal-partial'} (a re-run starts afresh)" in err[-2]
