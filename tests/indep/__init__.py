@@ -33,7 +33,7 @@ Stable API
 - ``random_look(rng, video=False, strip=None, clamp=None, size=None) -> Look``:
   clamp (anodised with screws and split line / bare aluminium / 3D-printed
   white), grid ink, line weights and offset, paper colour and texture, lens
-  k1 in [-0.06, 0] (normalised by the half-diagonal) with k2, roll +-1 deg,
+  k1 in [-0.06, 0] (OpenCV convention: radius / focal length) with k2, roll +-1 deg,
   tilt +-2 deg, light gradient, vignetting, PSF, noise, codec, strip colour
   (blue, red, black, white translucent), 1280x720 or 1920x1080, shutter.
 - ``random_specimen(rng, test, material, E) -> dict``; ``write_specimen(d, path)``

@@ -5,10 +5,10 @@ World frame: the graph paper is the plane Z = 0 with paper coordinates
 paper at Z = h (h > 0: nearer the camera) holds the clamp and the strip.
 
 The image is formed by *inverse mapping*: every observed pixel is first
-undistorted (radial polynomial about the principal point, normalised by the
-half-diagonal ``r0``; inverted by Newton on the radius), then its ray is
-intersected with the plane wanted. Nothing is projected forward except the
-bounding boxes of the objects (to limit the work to the pixels they cover).
+undistorted (radial polynomial about the principal point in OpenCV's
+normalised radius, radius / focal length; inverted by Newton), then its ray is
+intersected with the plane wanted. Forward projection only serves to bound the
+pixels an object may cover and to report truths in pixels.
 """
 from __future__ import annotations
 
@@ -47,7 +47,7 @@ class Camera:
         Camera centre in the world, mm.
     k1, k2 : float
         Radial distortion: observed = c + (p - c)(1 + k1 rho^2 + k2 rho^4),
-        rho = |p - c| / r0 with p the ideal (undistorted) pixel.
+        rho = |p - c| / f_px (OpenCV's normalised radius) with p the ideal pixel.
     """
 
     size: tuple
@@ -60,7 +60,8 @@ class Camera:
 
     @property
     def r0(self) -> float:
-        return float(np.hypot(*self.size) / 2.0)
+        """Distortion normalising radius: the focal length, px (OpenCV convention)."""
+        return float(self.f_px)
 
     @property
     def distance_mm(self) -> float:
@@ -115,7 +116,7 @@ class Camera:
                 "R": self.R.tolist(), "C_mm": self.C.tolist(), "k1": self.k1, "k2": self.k2,
                 "r0_px": self.r0, "distance_mm": self.distance_mm,
                 "mm_per_px_paper": self.mm_per_px(0.0),
-                "distortion": "observed = c + (p - c)(1 + k1 rho^2 + k2 rho^4), rho = |p - c|/r0"}
+                "distortion": "observed = c + (p - c)(1 + k1 rho^2 + k2 rho^4), rho = |p - c|/f_px"}
 
 
 def make_camera(size, mm_per_px: float, look_at_mm, distance_mm: float = 400.0,

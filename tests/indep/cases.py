@@ -43,7 +43,7 @@ def random_case(rng: np.random.Generator, effect: str | None, test: str | None =
     spec = random_specimen(rng, test, material, E)
     eff = random_effect(rng, effect) if effect is not None else None
     zeta = float(rng.uniform(0.005, 0.03)) if test == "decay" else None
-    release = float(rng.uniform(0.08, 0.14) * (spec["geometry"]["length_mm"]
+    release = float(rng.uniform(0.06, 0.10) * (spec["geometry"]["length_mm"]
                                                - spec["geometry"]["clamp_mm"])) \
         if test == "decay" else None
     return Case(test, spec, E, look, eff, int(rng.integers(2 ** 31)), video, zeta, release)

@@ -96,9 +96,23 @@ class Look:
         return asdict(self)
 
 
+#: strip colour -> grid inks of (nearly) the same hue (the strip's contrast lies along the ink)
+SAME_HUE = {"blue": ("blue",), "red": ("red", "orange")}
+
+
 def random_look(rng: np.random.Generator, video: bool = False, strip: str | None = None,
-                clamp: str | None = None, size=None) -> Look:
-    """Draw a look; ``strip``/``clamp``/``size`` fix those choices when given."""
+                clamp: str | None = None, size=None, supported: bool = False) -> Look:
+    """Draw a look; ``strip``/``clamp``/``size`` fix those choices when given.
+
+    ``supported=True`` keeps to what matcal's filming guide (docs/measurement.md)
+    asks for: a dark matte clamp, a strip colour unlike the grid ink's, no black
+    strip against the dark clamp, no translucent strip in a video.
+    """
+    if supported:
+        clamp = clamp or "anodised"
+        if strip is None:
+            pool = ["blue", "red"] + ([] if video else ["white_translucent"])
+            strip = pool[int(rng.integers(len(pool)))]
     size = tuple(size) if size is not None else \
         [(1280, 720), (1920, 1080)][int(rng.integers(2))]
     mmpp = float(rng.uniform(0.11, 0.17)) * 1280.0 / size[0]
@@ -114,7 +128,7 @@ def random_look(rng: np.random.Generator, video: bool = False, strip: str | None
         k1=k1, k2=float(rng.uniform(-0.5, 0.5) * abs(k1)),
         paper_bgr=tuple(int(v) for v in rng.integers(205, 248, 3)),
         paper_texture=float(rng.uniform(0.005, 0.03)),
-        grid_ink=list(GRID_INKS)[int(rng.integers(len(GRID_INKS)))],
+        grid_ink=_ink(rng, strip if supported else None),
         ink_strength=float(rng.uniform(0.6, 1.0)),
         minor_mm=float(rng.uniform(0.08, 0.2)), major_mm=float(rng.uniform(0.25, 0.5)),
         grid_offset_mm=tuple(rng.uniform(0, 10, 2).tolist()),
@@ -125,7 +139,12 @@ def random_look(rng: np.random.Generator, video: bool = False, strip: str | None
         vignetting=float(rng.uniform(0.0, 0.25)), psf_px=float(rng.uniform(0.45, 0.9)),
         read_noise=float(rng.uniform(0.8, 3.0)), shot_gain=float(rng.uniform(0.01, 0.06)),
         codec=codec, jpeg_quality=int(rng.integers(85, 97)),
-        shutter_s=float(rng.choice([1 / 250, 1 / 120, 1 / 60])) if video else 1 / 120)
+        shutter_s=float(rng.choice([1 / 250, 1 / 120])) if video else 1 / 120)
+
+
+def _ink(rng, strip):
+    inks = [k for k in GRID_INKS if k not in SAME_HUE.get(strip, ())]
+    return inks[int(rng.integers(len(inks)))]
 
 
 # ---------------------------------------------------------------- paper

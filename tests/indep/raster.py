@@ -109,7 +109,7 @@ def band_sample(p, curve: Curve, half_thickness: float, sigma: float, s0=None,
     """Coverage (n,) of the strip band at lab points p (n, 2), plus what shading needs.
 
     Returns (cov, s, d, travel at s or None, indices of the pixels near the
-    band, tip-end factor).
+    band, tip-end factor, arc length continued past the ends).
 
     ``travel_n`` (m,) normal travel during the exposure along the curve (mm),
     ``travel_t_end`` the tip's travel along its tangent (mm).
@@ -128,4 +128,4 @@ def band_sample(p, curve: Curve, half_thickness: float, sigma: float, s0=None,
                           curve.s_end - curve.s[0], sigma,
                           None if not travel_t_end else np.full(len(tip), travel_t_end))
     cov *= end
-    return cov, s, d, tn, near, end
+    return cov, s, d, tn, near, end, s_raw

@@ -88,8 +88,8 @@ class Stage:
         The frame is a buffer reused by the next call (only the ROI changes).
         """
         look = self.look
-        cov, s, d, tn, near, end = band_sample(self.lab, curve, self.half_thickness, self.sigma_mm, s0,
-                                    travel_n, travel_t_end)
+        cov, s, d, tn, near, end, s_raw = band_sample(
+            self.lab, curve, self.half_thickness, self.sigma_mm, s0, travel_n, travel_t_end)
         y0, y1, x0, x1 = self.roi
         if self._buf is None:
             self._buf = self.paper.copy()
@@ -105,7 +105,13 @@ class Stage:
             dn, tnn = d[near], None if tn is None else tn[near]
             rim = line_cover(dn, a - RIM_MM / 2, RIM_MM, self.sigma_mm, tnn) \
                 + line_cover(dn, -a + RIM_MM / 2, RIM_MM, self.sigma_mm, tnn)
-            out[near] *= 1 - RIM_DARK * (np.clip(rim, 0, 1) * end[near])[:, None]
+            # the cut end face refracts too: a rim across the band at the tip
+            across = line_cover(dn, 0.0, 2 * a, self.sigma_mm, tnn)
+            tt = None if not travel_t_end else np.full(len(dn), travel_t_end)
+            rim_end = across * line_cover(s_raw[near], curve.s_end - RIM_MM / 2, RIM_MM,
+                                          self.sigma_mm, tt)
+            rim = np.clip(rim * end[near] + rim_end, 0, 1)
+            out[near] *= 1 - RIM_DARK * rim[:, None]
         else:
             shade = 1 + 0.06 * np.clip(1 - (d / a) ** 2, 0, 1)
             out = bg * (1 - cov[:, None]) + cov[:, None] * col * shade[:, None]
