@@ -11,7 +11,7 @@ import pytest
 from matcal.cli import main
 from matcal.errors import ConvergenceError, InputError
 from matcal.fsi.cases import bell
-from matcal.fsi.gait import Gait
+from matcal.fsi.gait import Gait, string_motion
 from matcal.fsi.meshing import BellGeometry, bell_tank
 from matcal.fsi.output import read_pvd, vorticity_panel_png
 from matcal.record import build_record
@@ -234,3 +234,19 @@ def test_cli_bad_bell_file_one_line(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert code != 0 and len(err) == 1 and "unknown key 'fins.shape'" in err[0]
     assert not (tmp_path / "o").exists()
+
+
+def test_point_attachment_moves_only_the_string_vertex(tmp_path):
+    """attachment="point": the string's centre vertex follows the gait, the rest of the line is free."""
+    setup = replace(SMALL, attachment="point")
+    solids = bell.solids_from_records(_record(), _margin(), setup)
+    fsi, tm = bell.build(solids, TINY, setup)
+    bell.preload(fsi, 2)
+    for _ in range(3):
+        fsi.step()
+    d, _ = string_motion(setup.gait, fsi.t)
+    s = tm.points["string"]
+    np.testing.assert_allclose(fsi.displacement_at(s), 1e-3 * np.asarray(d), atol=1e-12)
+    line = np.unique(tm.mesh.facets[:, tm.mesh.boundaries["string"]])
+    others = [v for v in line if v != s]
+    assert others and all(np.abs(fsi.displacement_at(v) - 1e-3 * np.asarray(d)).max() > 1e-7 for v in others)

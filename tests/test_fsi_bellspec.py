@@ -88,7 +88,9 @@ def test_static_pull_isotropic_limit_and_homogenised_bell(monkeypatch):
 
     A FibreShell with zero fin/hoop terms over the records' own neo-Hookean
     matrix gives the isotropic shell's margin displacement to round-off; the
-    homogenised six-fin law moves the margin several times further.
+    homogenised six-fin law moves the margin inwards (the shell outwards) and
+    several times further; with the string at one vertex (rotation free)
+    instead of a rigidly moved 4 mm line it closes more than three times further.
     """
     from matcal.fsi.cases import bell
     from matcal.solid.bellmaterial import FibreShell, ShellFibres
@@ -111,4 +113,9 @@ def test_static_pull_isotropic_limit_and_homogenised_bell(monkeypatch):
     np.testing.assert_allclose(a_lim, a_iso, rtol=1e-9, atol=1e-9)
     assert np.isclose(a_iso[0], 0.46, atol=0.01)          # today's continuous shell (docs/bell.md)
     a_hom = _pull(bell.BellSetup())
-    assert np.hypot(*a_hom) > 3 * np.hypot(*a_iso)
+    assert np.hypot(*a_hom) > 3 * np.hypot(*a_iso) and a_hom[0] < 0 < a_iso[0]
+    a_point = _pull(bell.BellSetup(attachment="point"))
+    assert a_point[0] < 3 * a_hom[0]
+    with pytest.raises(InputError, match="attachment"):
+        bell.build(bell.solids_from_records(CENTRE), "coarse", bell.BellSetup(attachment="knot"))
+

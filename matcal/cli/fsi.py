@@ -110,6 +110,9 @@ def register(sub) -> None:
                         "records' isotropic law on a continuous shell")
     b.add_argument("--bell-file", metavar="BELL.toml", default=None,
                    help="bell specimen file (fins, membranes; default data/specimens/bell.toml)")
+    b.add_argument("--attachment", choices=["line", "point"], default="line",
+                   help="string displacement over the 4 mm attachment line (default) or at its centre "
+                        "vertex only (the bell free to rotate about it)")
     _add_length(b, "gait cycle")
     b.add_argument("--resolution", choices=["coarse", "medium", "fine"], default="coarse",
                    help="mesh and time-step preset (default coarse)")
@@ -181,7 +184,7 @@ def run_bell(args) -> int:
 
     name = "matcal fsi bell"
     margin = args.margin_calibration or default_margin_calibration()
-    setup = BellSetup(solid_law=args.solid_law, bell_file=args.bell_file)
+    setup = BellSetup(solid_law=args.solid_law, bell_file=args.bell_file, attachment=args.attachment)
     solids = check_bell(args.calibration, margin, setup)  # a bad record or bell file fails here, before any output
     period = setup.gait.cycle_s
     cycles, n = run_length(args, period, RESOLUTIONS[args.resolution]["steps_per_cycle"])

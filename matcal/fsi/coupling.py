@@ -192,7 +192,10 @@ class MonolithicFSI:
         multi-material body (each named subdomain must exist in the mesh).
     motion : dict of boundary name -> callable ``f(t, X) -> (disp, vel)``
         Prescribed displacement (m) and velocity (m/s), each (2, n), of the
-        boundary dofs at reference positions ``X`` (2, n). Fluid velocity and
+        boundary dofs at reference positions ``X`` (2, n). A key
+        ``"point:NAME"`` prescribes the two dofs of the named vertex
+        ``tmesh.points[NAME]`` only (e.g. a string acting at one point, the
+        body free to rotate about it). Fluid velocity and
         mesh displacement are set there (solid boundaries: the solid's).
         Boundaries not named are traction-free for the fluid; the mesh is held
         fixed on every outer boundary.
@@ -257,8 +260,12 @@ class MonolithicFSI:
         self.symmetry = tuple(self.symmetry)
         if self.axisymmetric and mesh.p[0].min() < -1e-9 * float(np.ptp(mesh.p[0])):
             raise InputError(f"axisymmetric mesh has nodes at r = x < 0 (smallest x {mesh.p[0].min():.3g} m)")
+        points = getattr(self.tmesh, "points", None) or {}
         for name in list(self.motion) + list(self.symmetry):
-            if name not in (mesh.boundaries or {}):
+            if name.startswith("point:") and name in self.motion:
+                if name[6:] not in points:
+                    raise InputError(f"named vertex {name[6:]!r} is not in the mesh (has {sorted(points)})")
+            elif name not in (mesh.boundaries or {}):
                 raise InputError(f"boundary {name!r} is not in the mesh (has {sorted(mesh.boundaries or {})})")
         self.regions = self._init_solid(mesh, ev, sub)
         self.pblocks = ()
@@ -267,7 +274,8 @@ class MonolithicFSI:
             self.pblocks = pressure_blocks(mesh, self.regions)
         self.nps = sum(b.n * (2 if b.rate_offset >= 0 else 1) for b in self.pblocks)
         # Dirichlet sets
-        self._bc = {name: self.bv.get_dofs(name).all() for name in self.motion}
+        self._bc = {name: (self.bv.nodal_dofs[:, points[name[6:]]] if name.startswith("point:")
+                           else self.bv.get_dofs(name).all()) for name in self.motion}
         bc_v = np.unique(np.concatenate([d for d in self._bc.values()] or [np.zeros(0, int)]))
         self.symmetry_dofs = np.setdiff1d(radial_dofs(self.bv, self.symmetry), bc_v)
         p_fluid = np.unique(self.bpf.element_dofs)
@@ -288,6 +296,11 @@ class MonolithicFSI:
         self._rf = np.zeros(self.nv)
         self._stale = True
         self._prescribe(self.t, self.v, self.u)
+
+    @property
+    def motion_dofs(self) -> dict:
+        """Velocity dofs (indices into ``v``) each ``motion`` key prescribes, ``{key: (n,) int array}``."""
+        return dict(self._bc)
 
     # ------------------------------------------------------------------ setup
     def _init_solid(self, mesh, ev, sub) -> tuple:

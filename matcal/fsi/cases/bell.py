@@ -40,7 +40,7 @@ from ..gait import PHASES, Gait, phase_of, string_motion
 from ..meshing import BellGeometry, bell_tank
 from ..output import claim_outputs
 
-__all__ = ["BellSetup", "SOLID_LAWS", "RESOLUTIONS", "OUTPUTS", "BellResult", "default_margin_calibration",
+__all__ = ["BellSetup", "SOLID_LAWS", "ATTACHMENTS", "RESOLUTIONS", "OUTPUTS", "BellResult", "default_margin_calibration",
            "solids_from_records", "build", "preload", "static_pull", "run", "run_case"]
 
 log = logging.getLogger(__name__)
@@ -80,6 +80,11 @@ class BellSetup:
         (:mod:`matcal.fsi.bellspec`, :mod:`matcal.solid.bellmaterial`);
         "isotropic": the records' own law on a continuous shell.
     bell_file : str, Path or None  bell specimen file (None: ``data/specimens/bell.toml``)
+    attachment : {"line", "point"}
+        "line": the string displacement is applied uniformly over the 4 mm
+        attachment line (which also holds the underside's rotation there);
+        "point": at the line's centre vertex only, the bell free to rotate
+        about it.
     """
 
     gait: Gait = Gait()
@@ -93,10 +98,14 @@ class BellSetup:
     preload_steps: int = 3
     solid_law: str = "homogenised"
     bell_file: object = None
+    attachment: str = "line"
 
 
 #: Solid laws of the bell (BellSetup.solid_law).
 SOLID_LAWS = ("homogenised", "isotropic")
+
+#: String attachments of the bell (BellSetup.attachment).
+ATTACHMENTS = ("line", "point")
 
 
 @dataclass(frozen=True)
@@ -203,8 +212,11 @@ def build(solids: dict, resolution="coarse", setup: BellSetup = BellSetup()):
     def still(t, X):
         return np.zeros_like(X), np.zeros_like(X)
 
+    if setup.attachment not in ATTACHMENTS:
+        raise InputError(f"bell string attachment must be one of {list(ATTACHMENTS)}, got {setup.attachment!r}")
     dt = gait.cycle_s / res["steps_per_cycle"]
-    fsi = MonolithicFSI(tm, setup.fluid, solids, {"string": pull, "apex": still, "walls": still},
+    string = "string" if setup.attachment == "line" else "point:string"
+    fsi = MonolithicFSI(tm, setup.fluid, solids, {string: pull, "apex": still, "walls": still},
                         dt=dt, theta=setup.theta, vscale=1e-4, guard=setup.guard, rtol=setup.rtol,
                         axisymmetric=True, symmetry=("axis",))
     return fsi, tm
@@ -245,7 +257,7 @@ def _solid_newton(fsi, u, free, lf, held=None, target=None, tol=1e-10, maxiter=3
 
 
 def _held_free(fsi):
-    held = np.concatenate([fsi.bv.get_dofs(name).all() for name in fsi.motion] + [fsi.symmetry_dofs])
+    held = np.concatenate(list(fsi.motion_dofs.values()) + [fsi.symmetry_dofs])
     return np.setdiff1d(fsi.solid_dofs, held)
 
 
@@ -289,7 +301,8 @@ def static_pull(fsi, points: dict, string_mm, steps: int = 10) -> dict:
     rest shape (net weight only).
     """
     free = _held_free(fsi)
-    sd = fsi.bv.get_dofs("string").all()
+    bc = fsi.motion_dofs
+    sd = bc["string" if "string" in bc else "point:string"]
     u, _ = _solid_newton(fsi, np.zeros(fsi.nv), free, 1.0)
     rest = u.copy()
     for f in np.linspace(1.0 / steps, 1.0, steps):
