@@ -19,7 +19,7 @@ def _synth(path, *effect):
         argv += ["--effect", e]
     assert main(argv) == 0
     truth = json.loads(path.with_name(path.name + ".truth.json").read_text())
-    return truth["motion"]["zeta"][0]
+    return truth["motion"]["zeta"][0], 1.0 / truth["motion"]["frequencies_hz"][0]
 
 
 def _fit(media, out, *extra):
@@ -31,11 +31,15 @@ def _fit(media, out, *extra):
 @pytest.fixture(scope="module")
 def drag_video(tmp_path_factory):
     p = tmp_path_factory.mktemp("drag") / "drag.mp4"
-    return p, _synth(p, "air_drag=0.02")
+    return (p, *_synth(p, "air_drag=0.02"))
 
 
 def test_undeclared_air_drag_is_named_and_removed(drag_video, tmp_path):
-    media, zeta_true = drag_video
+    """The record carries the best estimate: measurement.damping_ratio / period_s are the
+    refit with the drag (the amplitude-independent part; within 15 % / 0.5 % of the synth
+    truth), the drag-inflated plain values are in diagnosis.before, and the material
+    damping is mapped from the corrected ratio."""
+    media, zeta_true, T_true = drag_video
     naive = _fit(media, tmp_path / "naive", "--no-diagnose")
     rec = _fit(media, tmp_path / "diag")
     names = [e["name"] for e in rec["diagnosis"]["effects"]]
@@ -49,6 +53,24 @@ def test_undeclared_air_drag_is_named_and_removed(drag_video, tmp_path):
     before = rec["diagnosis"]["before"]["residual_rms_mm"]
     after = rec["diagnosis"]["after"]["residual_rms_mm"]
     assert after < 0.5 * before
+    d, m = rec["diagnosis"], rec["measurement"]
+    assert m["damping_ratio"] == pytest.approx(d["after"]["parameters"]["damping_ratio"], rel=1e-9)
+    assert m["period_s"] == pytest.approx(d["after"]["parameters"]["period_s"], rel=1e-9)
+    assert m["period_s"] == pytest.approx(T_true, rel=0.005)
+    zb = d["before"]["parameters"]["damping_ratio"]
+    assert zb / zeta_true - 1 > 1.0                  # the plain (drag-inflated) ratio is kept there
+    assert zb == pytest.approx(naive["measurement"]["damping_ratio"], rel=0.05)
+    e = d["effects"][0]
+    assert e["range"][0] == 0.0 and e["passed"]["in_range"] is True
+    # material damping from the corrected ratio: the modal point uses it, and the
+    # Rayleigh parameters are smaller than the naive record's
+    assert m["modal"][0]["damping_ratio"] == pytest.approx(m["damping_ratio"])
+    assert naive["measurement"]["modal"][0]["damping_ratio"] > 1.8 * m["damping_ratio"]
+    ps = {k: rec["parameters"][k]["value"] for k in ("alpha", "beta") if k in rec["parameters"]}
+    assert ps and all(v < naive["parameters"][k]["value"] for k, v in ps.items()
+                      if naive["parameters"][k]["value"] > 0)
+    # the fitted curve in the series is the refit's, the plain one is kept beside it
+    assert "before_trace_fit" in rec["series"]
     # the record carries the modulus it used, marked as an input
     assert rec["parameters"]["E"]["fixed"] is True
     assert rec["parameters"]["E"]["value"] == pytest.approx(1e6)
@@ -56,7 +78,7 @@ def test_undeclared_air_drag_is_named_and_removed(drag_video, tmp_path):
 
 def test_clean_decay_claims_nothing(tmp_path):
     media = tmp_path / "clean.mp4"
-    zeta_true = _synth(media)
+    zeta_true, _ = _synth(media)
     rec = _fit(media, tmp_path / "out")
     assert rec["diagnosis"]["effects"] == []
     assert rec["diagnosis"]["unexplained_structure"] is False

@@ -31,9 +31,9 @@ def _case(spec, name):
     if name == "parallax":
         s, xy = truth_sag(spec, E_TRUE)
         return s, xy * 1.03, 1.03
-    if name == "gravity_tilt":
-        s, xy = truth_sag(spec, E_TRUE)
-        return s, rotate(xy, math.radians(2.0)), 2.0
+    if name == "gravity_tilt":     # the strip turned ccw against the grid in the lab frame of a
+        s, xy = truth_sag(spec, E_TRUE)  # left clamp = the grid turned cw from gravity: -2 deg
+        return s, rotate(xy, math.radians(2.0)), -2.0
     if name == "clamp_rotation":
         s, xy = truth_sag(spec, E_TRUE, clamp_k=0.5)
         return s, xy, math.degrees(math.atan2(xy[1, 1] - xy[0, 1], xy[1, 0] - xy[0, 0]))
@@ -167,7 +167,7 @@ def test_declared_large_tilt_is_named(spec):
     d = diagnose_sag(measure(s, rotate(xy, math.radians(6.0)), noise=NOISE, seed=11, every=2),
                      spec, model="rod", setup=SetUp.from_specimen(spec, max_tilt_deg=10.0))
     assert _names(d) == ["gravity_tilt"]
-    assert d.effects[0].value == pytest.approx(6.0, abs=0.3)
+    assert d.effects[0].value == pytest.approx(-6.0, abs=0.3)   # grid turned cw
     assert d.to_record()["effects"][0]["range"] == [-10.0, 10.0]
 
 

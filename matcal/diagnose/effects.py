@@ -146,12 +146,12 @@ class SagDiagnosis:
         p = trial.result.params[pname]
         v, se = p.value, trial.result.budget[pname]["statistical"].stderr
         z = abs(v - null) / se if se > 0 else math.inf
-        conv = eff.to_value
-        scale = abs(conv(1.0) - conv(0.0))
+        val = eff.to_value(v, self.setup)
+        scale = abs(eff.to_value(1.0, self.setup) - eff.to_value(0.0, self.setup))
         lo, hi = eff.range(self.setup)
-        out = {"value": conv(v), "unit": eff.value_unit, "stderr": se * scale, "z": z,
+        out = {"value": val, "unit": eff.value_unit, "stderr": se * scale, "z": z,
                "max_correlation": _max_corr(trial.result, pname), "range": (lo, hi),
-               "in_range": bool(lo <= conv(v) <= hi)}
+               "in_range": bool(lo <= val <= hi)}
         if name == "clamp_rotation":
             from ..fit.geometry import elastica_sag
             M = elastica_sag(self.problem.spec, trial.params["E"],

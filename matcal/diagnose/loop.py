@@ -16,6 +16,8 @@ Algorithm (:func:`run_loop`)::
           (c) material: it moves a main parameter (E; damping ratio,
               frequency) by more than its ci95 half-width, or the residual it
               explains, sqrt(rms0^2 - rms1^2), exceeds the noise floor;
+        the decisive refits are compared with each other by BIC on one count of
+        effective points (the smallest of theirs);
         verdict of the round, among the decisive and material refits:
           best needs an impossible value (no admissible one within
               AMBIGUITY_DBIC of it)  -> out_of_range, unexplained, stop;
@@ -231,12 +233,17 @@ def _structure(trial, min_floor=0.0) -> Structure:
                             floor=_floor(trial, min_floor))
 
 
+def _neff(segments) -> float:
+    """Effective number of independent residual points (lag-1 correlation, frames)."""
+    return sum(effective_n(s) for s in segments) * effective_frames(segments) / len(segments)
+
+
 def _dbic(segments, k, current, rss=None) -> float:
     """dBIC of a model with residual pieces ``segments`` and ``k`` parameters vs ``current``."""
     import numpy as np
     if rss is None:
         rss = float(sum(float(np.dot(s, s)) for s in segments))
-    n_eff = sum(effective_n(s) for s in segments) * effective_frames(segments) / len(segments)
+    n_eff = _neff(segments)
     return n_eff * math.log(max(rss, 1e-300) / current.rss) + (k - current.k) * math.log(n_eff)
 
 
@@ -352,7 +359,7 @@ def _refits(problem, current, chosen, cands, rnd, threshold, z_min, floor, trial
         log.info("diagnosis round %d: %s dBIC %.1f z %.1f value %.4g in range %s matters %s",
                  rnd + 1, name, dbic, ev["z"], ev["value"], ev["in_range"], m["matters"])
         out.append({"name": name, "trial": t, "dbic": dbic, "ev": ev, "matters": m,
-                    "decisive": decisive, "record": tr})
+                    "decisive": decisive, "record": tr, "n_eff": _neff(t.segments)})
     return out
 
 
@@ -363,18 +370,25 @@ def _decide(refits):
     :data:`AMBIGUITY_DBIC`), "out_of_range" (the best explanation needs an
     impossible value), "below_floor" (decisive but immaterial) or None.
     """
-    dec = sorted((r for r in refits if r["decisive"]), key=lambda r: r["dbic"])
+    dec = [r for r in refits if r["decisive"]]
     if not dec:
         return None, None, []
+    # candidates are compared with each other on one count of effective points (the
+    # smallest: the most cautious); each one's own dBIC against the current fit counts
+    # its own n_eff, which would favour a model that leaves whiter but larger residual
+    n = max(min(r["n_eff"] for r in dec), 2.0)
+    for r in dec:
+        r["score"] = n * math.log(max(r["trial"].rss, 1e-300)) + r["trial"].k * math.log(n)
+    dec.sort(key=lambda r: r["score"])
     material = [r for r in dec if r["matters"]["matters"]]
     if not material:
         return "below_floor", dec[0], []
     possible = [r for r in material if r["ev"]["in_range"]]
     impossible = [r for r in material if not r["ev"]["in_range"]]
-    if not possible or (impossible and impossible[0]["dbic"] < possible[0]["dbic"] - AMBIGUITY_DBIC):
+    if not possible or (impossible and impossible[0]["score"] < possible[0]["score"] - AMBIGUITY_DBIC):
         return "out_of_range", impossible[0], []
     best = possible[0]
-    rivals = [r for r in possible[1:] if r["dbic"] < best["dbic"] + AMBIGUITY_DBIC]
+    rivals = [r for r in possible[1:] if r["score"] < best["score"] + AMBIGUITY_DBIC]
     return ("ambiguous" if rivals else "named"), best, rivals
 
 
@@ -387,6 +401,7 @@ def _ambiguity(best, rivals, problem) -> dict:
             lo, hi = params.get(k, (v, v))
             params[k] = (min(lo, v), max(hi, v))
     return {"names": [r["name"] for r in group], "delta_bic": [float(r["dbic"]) for r in group],
+            "delta_bic_vs_best": [float(r["score"] - best["score"]) for r in group],
             "values": {r["name"]: _finite(r["ev"]["value"]) for r in group},
             "units": {r["name"]: r["ev"]["unit"] for r in group},
             "ranges": {r["name"]: [_finite(v) for v in r["ev"]["range"]] for r in group},

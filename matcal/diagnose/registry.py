@@ -94,6 +94,10 @@ class SetUp:
         The FE model's next natural frequency above f1.
     amplitude : float, optional
         Initial amplitude of the decay (trace unit): bounds Coulomb friction.
+    clamp_side : str
+        ``"left"``/``"right"`` (sag) or ``"top"``: the lab frame mirrors a
+        right-hand clamp, so angles reported as the camera sees them change
+        sign with it (``gravity_tilt``).
     """
 
     free_length_mm: float | None = None
@@ -104,11 +108,13 @@ class SetUp:
     f1_hz: float | None = None
     mode2_hz: float | None = None
     amplitude: float | None = None
+    clamp_side: str = "left"
 
     @classmethod
     def from_specimen(cls, spec, **kw) -> "SetUp":
-        """A set-up with the specimen's free length (``kw`` override/add fields)."""
+        """A set-up with the specimen's free length and clamp side (``kw`` override/add)."""
         kw.setdefault("free_length_mm", float(spec.geometry.free_length_mm))
+        kw.setdefault("clamp_side", str(spec.setup.clamp_side))
         return cls(**kw)
 
 
@@ -127,8 +133,8 @@ class EffectDef:
     """One diagnosis effect (see the module doc).
 
     ``params[0]`` is the headline parameter; its value converted by
-    ``to_value`` (e.g. rad -> deg) is what the record reports, in
-    ``value_unit``. ``admissible(setup) -> (lo, hi)`` is in ``value_unit``.
+    ``to_value(v, setup)`` (e.g. rad -> deg, lab frame -> camera view) is what
+    the record reports, in ``value_unit``. ``admissible(setup) -> (lo, hi)`` is in ``value_unit``.
     ``synth`` is where the synthesiser injects it (``"image"``, ``"motion"``,
     ``"shape"`` or None: not injectable) with its unit and numeric range;
     ``report`` is the report's wording with ``{v}`` for the value.
@@ -151,7 +157,7 @@ class EffectDef:
     synth_unit: str = ""
     synth_range: tuple = (-math.inf, math.inf)
     synth_meaning: str = ""
-    to_value: Callable = field(default=lambda v: v)
+    to_value: Callable = field(default=lambda v, s: v)
     label: str = ""
     needs: str = ""
 
@@ -190,7 +196,17 @@ def _mode2_range(s: SetUp):
     return (1.5 * s.f1_hz if s.f1_hz else 0.0), math.inf
 
 
-_DEG = math.degrees
+def _DEG(v, s):
+    return math.degrees(v)
+
+
+def _tilt_deg(v, s):
+    """Fitted rotation of the specimen in the lab frame (rad, counter-clockwise, x away
+    from the clamp) -> the grid's tilt from true gravity, deg, counter-clockwise as the
+    camera sees it (the synthesiser's convention): opposite sign for a left clamp, the
+    same for a right one (its lab frame is mirrored)."""
+    return math.degrees(v) * (1.0 if s.clamp_side == "right" else -1.0)
+
 
 REGISTRY: dict[str, EffectDef] = {e.name: e for e in (
     EffectDef("parallax", "sag", (ParamDef("parallax", "1", 1.0, (0.8, 1.25)),), "1",
@@ -209,13 +225,14 @@ REGISTRY: dict[str, EffectDef] = {e.name: e for e in (
               "compliant clamp, root turned by {v} with the moment", "root_rotation", "shape",
               "deg", (-45.0, 45.0), "recorded; pass the deformed centerline", to_value=_DEG,
               label="root angle at a compliant clamp"),
+    # value: the grid's tilt from true gravity, deg, counter-clockwise as the camera sees it
     EffectDef("gravity_tilt", "sag", (ParamDef("gravity_tilt_rad", "rad", 0.0, (-0.3, 0.3)),),
               "deg", lambda s: (-s.max_tilt_deg, s.max_tilt_deg),
               "rigid rotation of the whole shape about the clamp: residual normal to the strip "
               "growing linearly with distance; a hanging strip at rest off the grid vertical",
               "the grid is not aligned with true gravity",
               "grid tilted from true gravity by {v}", "rigid_rotation", "image", "deg",
-              (-30.0, 30.0), "paper turned by VALUE relative to true vertical", to_value=_DEG,
+              (-30.0, 30.0), "paper turned by VALUE relative to true vertical", to_value=_tilt_deg,
               label="tilt of gravity from the grid vertical"),
     EffectDef("initial_curvature", "sag",
               (ParamDef("initial_curvature_per_mm", "1/mm", 0.0, (-0.02, 0.02)),), "1/mm",

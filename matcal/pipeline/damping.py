@@ -8,7 +8,6 @@ checked by a transient FE decay. The result is an in-memory record;
 """
 from __future__ import annotations
 
-import dataclasses
 import logging
 import time
 from dataclasses import dataclass, field
@@ -25,8 +24,13 @@ log = logging.getLogger(__name__)
 
 TRACE_SUFFIXES = (".csv", ".txt", ".parquet", ".pq")
 
-#: diagnosis effects that carry an amplitude-dependent part of the damping
-AMPLITUDE_EFFECTS = ("air_drag", "coulomb_friction")
+def _amplitude_effects() -> tuple:
+    from ..diagnose.registry import REGISTRY
+    return tuple(n for n, e in REGISTRY.items() if e.needs == "amplitude_change")
+
+
+#: diagnosis effects that carry an amplitude-dependent part of the damping (registry)
+AMPLITUDE_EFFECTS = _amplitude_effects()
 
 
 @dataclass(frozen=True)
@@ -250,12 +254,14 @@ def _diagnose(an, name: str, times: dict, mode2_hz: float | None = None, progres
     """Run the decay diagnosis on the analysed (band-limited) signal.
 
     Returns the analysis to use downstream and the Diagnosis. When the
-    diagnosis adds an amplitude-dependent effect (air drag, Coulomb friction)
-    with high confidence, the returned analysis carries the amplitude-
-    independent (linear) damping ratio of the extended model, as the record
-    contract asks; its stderr is kept from the plain fit (approximate).
+    diagnosis adds an effect, the returned analysis carries the refit with it
+    (:func:`matcal.diagnose.best.decay_analysis`): with air drag or Coulomb
+    friction its damping ratio is the amplitude-independent (linear) part, as
+    the record contract asks -- whatever the effect's confidence, which is
+    reported, not used to keep the plain fit.
     """
     from ..diagnose import diagnose_decay
+    from ..diagnose.best import decay_analysis
 
     t0 = time.perf_counter()
     diag = diagnose_decay(an.t_s, an.signal, f0_hz=an.frequency_hz, zeta0=an.damping_ratio,
@@ -263,14 +269,12 @@ def _diagnose(an, name: str, times: dict, mode2_hz: float | None = None, progres
     times["diagnosis"] = times.get("diagnosis", 0.0) + time.perf_counter() - t0
     found = [e.name for e in diag.effects]
     _say(progress, f"{name}: diagnosis: {diag.summary()}")
-    strong = [e for e in diag.effects if e.name in AMPLITUDE_EFFECTS
-              and e.extra.get("confidence", "high") == "high"]
-    zeta_lin = diag.after.summary.get("damping_ratio")
-    if strong and zeta_lin is not None and np.isfinite(zeta_lin) and zeta_lin > 0:
-        log.info("%s: %s found; linear damping ratio %.4g (plain fit %.4g)",
-                 name, ", ".join(found), zeta_lin, an.damping_ratio)
-        an = dataclasses.replace(an, damping_ratio=float(zeta_lin))
-    return an, diag
+    best = decay_analysis(an, diag)
+    if best is not an:
+        log.info("%s: %s found; damping ratio %.4g (plain fit %.4g), period %.6g s (%.6g s)",
+                 name, ", ".join(found), best.damping_ratio, an.damping_ratio, best.period_s,
+                 an.period_s)
+    return best, diag
 
 
 def _diagnosis_block(extras) -> dict | None:
@@ -334,6 +338,7 @@ def _record(media, analyses, extras, specs, modulus, model, result, points, chec
                                       for e in x["diagnosis"].effects})}
     spec_arg = None if not specs else (specs if len(specs) > 1 else specs[0])
     series = {"t_s": an.t_s, "trace": an.signal, "trace_fit": an.fitted, "trace_unit": an.unit,
+              **_before_fit(extras[0].get("diagnosis"), an),
               "envelope": {"x0": an.x0, "zeta": an.damping_ratio, "omega_rad_s": an.omega_rad_s,
                            "t0_s": float(an.t_s[0]), "offset": an.offset},
               "cycle_amplitude": an.log_decrement_amplitude, "log_decrement": an.log_decrement}
@@ -355,6 +360,15 @@ def _decay_series(analyses, specs, media) -> list:
                  else Path(str(m)).name)
         out.append(dict(downsample_series(decay_series(an)), label=label))
     return out
+
+
+def _before_fit(diag, an) -> dict:
+    """``{"before_trace_fit": ...}``: the plain fit's curve when the diagnosis changed it."""
+    if diag is None or diag.after is diag.before:
+        return {}
+    r = np.asarray(diag.before.result.residual, float)
+    return {"before_trace_fit": np.asarray(an.signal, float) + r} if r.shape == an.signal.shape \
+        else {}
 
 
 def _modulus_parameter(E: float, E_std: float | None, src: str) -> dict:

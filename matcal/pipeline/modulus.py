@@ -174,8 +174,10 @@ def calibrate_modulus(media, specimen, *, n_frames: int = 8, model: str = "solid
     cam, raw, frame0, prob, plain, diag = fit_media(
         media, spec, n_frames=n_frames, model=model, diagnose=diagnose, times=times,
         progress=progress)
+    from ..diagnose.best import sag_result
+
     final = diag.after.state if diag is not None else plain
-    res = final.result
+    res = sag_result(diag, plain)      # the refit with the effects; E covers look-alikes
     m0 = raw[0][1]
     lab_to_paper = fit_lab_to_paper(m0.centerline_mm, cam.px_to_mm(m0.centerline_px))
     floor = diag.structure_after.noise_floor if diag is not None else None

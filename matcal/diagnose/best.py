@@ -1,0 +1,103 @@
+"""The best estimate after a diagnosis: what the record's parameters and measurement hold.
+
+When the loop adds an effect, the refit with the effect is the best estimate
+of the material parameters: it is what ``parameters`` (E; alpha/beta, tau,
+Maxwell through the corrected modal damping) and ``measurement.period_s`` /
+``measurement.damping_ratio`` carry; the plain fit stays in
+``diagnosis.before``. The effect's confidence (structure left after it) is
+reported, never used to keep a fit the diagnosis shows to be worse.
+
+When the loop cannot decide between look-alikes (``diagnosis.ambiguous``),
+the value is the better fit's and its uncertainty is widened by an
+``ambiguity`` budget term so that the 95 % interval covers every look-alike's
+refit.
+
+- :func:`sag_result` -- the FitResult of the sag record (E and the effect
+  parameters);
+- :func:`decay_analysis` -- a :class:`matcal.fit.trace.DecayAnalysis` with the
+  period, damping ratio and fitted curve of the refit.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+__all__ = ["sag_result", "decay_analysis", "ambiguity_spread", "Z95"]
+
+#: two-sided 95 % normal quantile.
+Z95 = 1.959963984540054
+
+
+def ambiguity_spread(diag, name: str, value: float) -> float:
+    """Largest distance (parameter unit) from ``value`` to ``name``'s range over the
+    look-alike refits of ``diag.ambiguous`` (0 when there are none)."""
+    d = 0.0
+    for a in getattr(diag, "ambiguous", ()) or ():
+        lohi = a.get("parameters", {}).get(name)
+        if lohi is not None:
+            d = max(d, abs(lohi[0] - value), abs(lohi[1] - value))
+    return d
+
+
+def _covering_std(se: float, spread: float) -> float:
+    """Extra 1-sigma term so that ``Z95 * sqrt(se^2 + extra^2) >= spread``."""
+    need = spread / Z95
+    return math.sqrt(max(need * need - se * se, 0.0)) if math.isfinite(se) else 0.0
+
+
+def sag_result(diag, plain):
+    """FitResult for a sag record: the diagnosis' final refit (``plain`` when there is
+    no diagnosis), E widened to cover look-alike refits."""
+    if diag is None:
+        return plain.result
+    res = diag.after.state.result
+    spread = ambiguity_spread(diag, "E", res.value("E"))
+    extra = _covering_std(res.stderr("E"), spread)
+    if extra > 0:
+        res = res.with_input_uncertainty("ambiguity", {"E": 1.0}, extra, "Pa")
+        res = res.with_warning("the diagnosis could not tell look-alike effects apart "
+                               f"({', '.join('/'.join(a['names']) for a in diag.ambiguous)}): "
+                               "E's uncertainty covers every one of their refits")
+    return res
+
+
+def decay_analysis(an, diag):
+    """``an`` (a DecayAnalysis) carrying the diagnosis' refit when it added an effect.
+
+    Period, frequency, damping ratio (the amplitude-independent part when
+    air drag or friction was added), their stderr (widened to cover
+    look-alike refits) and the fitted curve come from ``diag.after``; the
+    rest (backbone, log decrements, amplitude dependence) stays the
+    measurement's. Unchanged when the diagnosis named nothing.
+    """
+    if diag is None or diag.after is diag.before or diag.kind != "decay":
+        return an
+    res = diag.after.result
+    fd, z = res.value("frequency_hz"), res.value("damping_ratio")
+    if not (np.isfinite(fd) and fd > 0 and np.isfinite(z) and 0 < z < 1):
+        return an
+    sf = _widened(res.stderr("frequency_hz"), ambiguity_spread(diag, "frequency_hz", fd))
+    sz = _widened(res.stderr("damping_ratio"), ambiguity_spread(diag, "damping_ratio", z))
+    fit = an.fit
+    params = dict(fit.params)
+    params["zeta"] = dataclasses.replace(params["zeta"], value=float(z), stderr=float(sz),
+                                         ci95=(z - Z95 * sz, z + Z95 * sz))
+    params["frequency_hz"] = dataclasses.replace(params["frequency_hz"], value=float(fd),
+                                                 stderr=float(sf),
+                                                 ci95=(fd - Z95 * sf, fd + Z95 * sf))
+    fitted = an.fitted
+    r = np.asarray(res.residual, float)
+    if r.shape == np.shape(an.signal):
+        fitted = np.asarray(an.signal, float) + r
+    return dataclasses.replace(
+        an, period_s=1.0 / fd, frequency_hz=fd, natural_frequency_hz=fd / math.sqrt(1 - z * z),
+        damping_ratio=float(z), fitted=fitted,
+        residual_rms=float(np.sqrt(np.mean(r * r))) if r.size else an.residual_rms,
+        fit=dataclasses.replace(fit, params=params))
+
+
+def _widened(se: float, spread: float) -> float:
+    se = float(se) if se is not None and math.isfinite(se) else 0.0
+    return max(se, spread / Z95)
