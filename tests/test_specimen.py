@@ -6,7 +6,15 @@ from matcal.specimen import load_specimen
 from conftest import SPECIMENS, make_specimen
 
 
-@pytest.mark.parametrize("path", sorted(SPECIMENS.glob("*.toml")), ids=lambda p: p.name)
+#: bundled strip specimens (bell.toml is a bell file, checked by tests/test_fsi_bellspec.py)
+STRIPS = sorted(p for p in SPECIMENS.glob("*.toml") if p.name != "bell.toml")
+
+
+def test_strip_specimens_are_bundled():
+    assert len(STRIPS) >= 5
+
+
+@pytest.mark.parametrize("path", STRIPS, ids=lambda p: p.name)
 def test_bundled_specimens_load(path):
     s = load_specimen(path)
     assert s.geometry.free_length_mm > 0
