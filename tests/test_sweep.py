@@ -183,3 +183,19 @@ def test_modulus_batch_two_specimen_variants(tmp_path, client):
     assert t.loc[2.1, "E_ci95_lo"] < truth < t.loc[2.1, "E_ci95_hi"]
     assert t.loc[2.205, "E"] / t.loc[2.1, "E"] == pytest.approx(1.05 ** -2, rel=0.01)
     assert {p.name for p in res.figures} == {"summary_specimen.png", "summary_thickness_mm.png"}
+
+
+@pytest.mark.slow   # two coarse fin runs of 2 steps each (~1-3 min)
+def test_fin_sweep_runs_the_fsi_case_with_material_overrides(tmp_path):
+    from matcal.record import material_from_record
+
+    cal = DATA.parent / "calibrations" / "moldstar30" / "damping" / "calibration.json"
+    spec = parse_spec({"kind": "fin", "base": {"calibration": str(cal), "cycles": 0.02},
+                       "grid": {"E": [0.8e6, 1.2e6]}})
+    res = run_sweep(spec, tmp_path / "out", sequential=True)
+    assert (res.table["status"] == "done").all() and list(res.table["n_steps"]) == [2, 2]
+    for _, row in res.table.iterrows():
+        d = tmp_path / "out" / row["out"]
+        assert material_from_record(json.loads((d / "calibration.json").read_text())).E == row["E"]
+        assert len((d / "tip.csv").read_text().splitlines()) == 3       # header + 2 steps
+    assert [p.name for p in res.figures] == ["summary_E.png"]

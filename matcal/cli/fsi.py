@@ -155,10 +155,11 @@ def _warn_undamped(name: str, what: str, record, solid) -> None:
 
 def run_fin(args) -> int:
     from ..fsi.cases.fin import RESOLUTIONS, FinSetup
-    from ..pipeline import check_fin, run_fin as run
+    from ..pipeline import check_fin, read_record, run_fin as run
 
     name = "matcal fsi fin"
-    solid = check_fin(args.calibration)  # a bad record fails here, before any output
+    cal = read_record(args.calibration)  # read once; a bad record fails here, before any output
+    solid = check_fin(cal)
     period = FinSetup().period_s
     cycles, n = run_length(args, period, RESOLUTIONS[args.resolution]["steps_per_cycle"])
     _warn_undamped(name, "fin", args.calibration, solid)
@@ -171,7 +172,7 @@ def run_fin(args) -> int:
     sys.stderr.write(f"{name}: {args.resolution} resolution, {cycles:g} cycle(s) = "
                      f"{cycles * period:g} s in {n} steps -> {args.out}\n")
     with _stopped_note(name, args.out):
-        res = run(args.calibration, cycles=cycles, resolution=args.resolution, out_dir=args.out,
+        res = run(cal, cycles=cycles, resolution=args.resolution, out_dir=args.out,
                   force=args.force, progress=progress)
     sys.stderr.write(f"{name}: done, {res.n_steps} steps, {res.n_dofs} dofs, "
                      f"{float(res.wall_s.sum()):.0f} s; outputs in {res.out_dir}\n")
@@ -180,12 +181,13 @@ def run_fin(args) -> int:
 
 def run_bell(args) -> int:
     from ..fsi.cases.bell import RESOLUTIONS, BellSetup, default_margin_calibration
-    from ..pipeline import check_bell, run_bell as run
+    from ..pipeline import check_bell, read_record, run_bell as run
 
     name = "matcal fsi bell"
     margin = args.margin_calibration or default_margin_calibration()
     setup = BellSetup(solid_law=args.solid_law, bell_file=args.bell_file, attachment=args.attachment)
-    solids = check_bell(args.calibration, margin, setup)  # a bad record or bell file fails here, before any output
+    cal, margin_rec = read_record(args.calibration), read_record(margin)   # read once per run
+    solids = check_bell(cal, margin_rec, setup)  # a bad record or bell file fails here, before any output
     period = setup.gait.cycle_s
     cycles, n = run_length(args, period, RESOLUTIONS[args.resolution]["steps_per_cycle"])
     _warn_undamped(name, "bell centre", args.calibration, solids["centre"])
@@ -201,8 +203,8 @@ def run_bell(args) -> int:
                      f"{cycles * period:g} s in {n} steps, margin material from {margin} "
                      f"-> {args.out}\n")
     with _stopped_note(name, args.out):
-        res = run(args.calibration, cycles=cycles, resolution=args.resolution, out_dir=args.out,
-                  force=args.force, progress=progress, margin_record=margin, setup=setup)
+        res = run(cal, cycles=cycles, resolution=args.resolution, out_dir=args.out,
+                  force=args.force, progress=progress, margin_record=margin_rec, setup=setup)
     sys.stderr.write(f"{name}: done, {res.n_steps} steps, {res.n_dofs} dofs, "
                      f"{float(res.wall_s.sum()):.0f} s; outputs in {res.out_dir}\n")
     return 0

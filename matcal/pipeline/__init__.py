@@ -10,11 +10,11 @@ call these.
 from __future__ import annotations
 
 from .damping import DampingResult, calibrate_damping
-from .fsi import check_bell, check_fin, run_bell, run_fin
+from .fsi import check_bell, check_fin, read_record, run_bell, run_fin
 from .modulus import ModulusResult, calibrate_modulus, check_media, fit_media
 from .output import RECORD_NAME, claim_calibration, write_calibration
 
 __all__ = ["ModulusResult", "calibrate_modulus", "fit_media", "check_media",
            "DampingResult", "calibrate_damping",
-           "run_fin", "run_bell", "check_fin", "check_bell",
+           "run_fin", "run_bell", "check_fin", "check_bell", "read_record",
            "RECORD_NAME", "claim_calibration", "write_calibration"]

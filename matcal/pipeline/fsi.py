@@ -16,7 +16,14 @@ from pathlib import Path
 
 from ..atomic import StagedRun
 
-__all__ = ["run_fin", "run_bell", "check_fin", "check_bell"]
+__all__ = ["run_fin", "run_bell", "check_fin", "check_bell", "read_record"]
+
+
+def read_record(record):
+    """A record as a dict: a path is loaded (and validated) once, a dict passed through."""
+    from ..record import load_record
+
+    return load_record(record) if isinstance(record, (str, Path)) else record
 
 
 def check_fin(record):
@@ -64,6 +71,7 @@ def run_fin(record, *, out_dir, cycles: float = 1, resolution="coarse", force: b
     """
     from ..fsi.cases import fin
 
+    record = read_record(record)                  # read once per run
     check_fin(record)
     with StagedRun(out_dir, fin.OUTPUTS, force) as st:
         res = fin.run(record, cycles=cycles, resolution=resolution, out_dir=st.path, force=False,
@@ -99,6 +107,7 @@ def run_bell(record, *, out_dir, margin_record=None, cycles: float = 1, resoluti
     from ..fsi.cases import bell
 
     margin = margin_record if margin_record is not None else bell.default_margin_calibration()
+    record, margin = read_record(record), read_record(margin)     # read once per run
     setup = setup if setup is not None else bell.BellSetup()
     check_bell(record, margin, setup)
     with StagedRun(out_dir, bell.OUTPUTS, force) as st:

@@ -242,9 +242,12 @@ def _last_cycle(t: np.ndarray, period: float) -> np.ndarray:
 def _run_fin(p: dict, out: Path) -> dict:
     from ..pipeline import run_fin
 
-    setup = _fin_setup(p)
-    res = run_fin(_record(p), out_dir=out, cycles=p["cycles"], resolution=p["resolution"],
+    from ..record import write_record
+
+    setup, rec = _fin_setup(p), _record(p)
+    res = run_fin(rec, out_dir=out, cycles=p["cycles"], resolution=p["resolution"],
                   setup=setup, force=True)
+    write_record(rec, out / "calibration.json")     # the material the run used (overrides applied)
     last = _last_cycle(res.t_s, setup.period_s)
     y, f = res.tip_mm[last, 1], res.force_N[last]
     return {"n_steps": res.n_steps, "dt_s": res.dt, "n_dofs": res.n_dofs,
@@ -290,9 +293,13 @@ def _check_bell(p: dict) -> None:
 def _run_bell(p: dict, out: Path) -> dict:
     from ..pipeline import run_bell
 
-    res = run_bell(_record(p), out_dir=out, margin_record=p.get("margin_calibration"),
+    from ..record import write_record
+
+    rec = _record(p)
+    res = run_bell(rec, out_dir=out, margin_record=p.get("margin_calibration"),
                    cycles=p["cycles"], resolution=p["resolution"], setup=_bell_setup(p),
                    force=True, max_steps=p.get("max_steps"))
+    write_record(rec, out / "calibration.json")     # the centre material the run used
     fz = res.fz_N
     travel = np.linalg.norm(res.margin_mm - res.rest_margin_mm, axis=1) if fz.size else fz
     return {"n_steps": res.n_steps, "dt_s": res.dt, "n_dofs": res.n_dofs,

@@ -26,7 +26,6 @@ frame times), ``margin.png``, ``frames/vorticity_NNNN.png`` + ``vorticity.mp4``,
 """
 from __future__ import annotations
 
-import csv
 import logging
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -39,6 +38,7 @@ from ..fluid import FluidProperties
 from ..gait import PHASES, Gait, phase_of, string_motion
 from ..meshing import BellGeometry, bell_tank
 from ..output import claim_outputs
+from ..runner import CsvSeries, close_frames, run_steps
 
 __all__ = ["BellSetup", "SOLID_LAWS", "ATTACHMENTS", "RESOLUTIONS", "OUTPUTS", "BellResult", "default_margin_calibration",
            "solids_from_records", "build", "preload", "static_pull", "run", "run_case"]
@@ -323,22 +323,18 @@ class _Writers:
         g = setup.geometry
         self.probe = fsi.bv.probes(g.mid(np.linspace(0.0, g.radius, 41))[0])  # (2 m, N): r rows, then z
         self.mid0 = g.mid(np.linspace(0.0, g.radius, 41))[0]
-        self.files = {k: open(out / k, "w", newline="") for k in ("forces.csv", "margin.csv", "shape.csv")}
-        self.w = {k: csv.writer(f) for k, f in self.files.items()}
-        self.w["forces.csv"].writerow(["t_s", "fz_N", "fr_diag_N", "string_dr_mm", "string_dz_mm", "phase",
-                                       "mesh_jmin"])
-        self.w["margin.csv"].writerow(["t_s", "margin_r_mm", "margin_z_mm", "string_r_mm", "string_z_mm"])
-        self.w["shape.csv"].writerow(["t_s", "s_index", "r_mm", "z_mm"])
+        self.csv = CsvSeries(out, {
+            "forces.csv": ["t_s", "fz_N", "fr_diag_N", "string_dr_mm", "string_dz_mm", "phase", "mesh_jmin"],
+            "margin.csv": ["t_s", "margin_r_mm", "margin_z_mm", "string_r_mm", "string_z_mm"],
+            "shape.csv": ["t_s", "s_index", "r_mm", "z_mm"]})
         self.pvd = PvdSeries(out, "bell")
         self.frames: list[Path] = []
         self.shapes: list[tuple[float, np.ndarray]] = []
 
     def row(self, t, f, d_mm, margin_mm, string_mm, phase, jmin):
-        self.w["forces.csv"].writerow([f"{t:.6f}", f"{f[1]:.6e}", f"{f[0]:.6e}", f"{d_mm[0]:.5f}",
-                                       f"{d_mm[1]:.5f}", PHASES[phase], f"{jmin:.4f}"])
-        self.w["margin.csv"].writerow([f"{t:.6f}"] + [f"{x:.5f}" for x in (*margin_mm, *string_mm)])
-        for k in ("forces.csv", "margin.csv"):
-            self.files[k].flush()
+        self.csv.row("forces.csv", [f"{t:.6f}", f"{f[1]:.6e}", f"{f[0]:.6e}", f"{d_mm[0]:.5f}",
+                                    f"{d_mm[1]:.5f}", PHASES[phase], f"{jmin:.4f}"])
+        self.csv.row("margin.csv", [f"{t:.6f}"] + [f"{x:.5f}" for x in (*margin_mm, *string_mm)])
 
     def frame(self, fsi, k: int):
         from ..output import axisym_vorticity_png
@@ -347,8 +343,8 @@ class _Writers:
         u = (self.probe @ fsi.u).reshape(2, -1)
         xy = 1e3 * (self.mid0 + u).T
         for i, (r, z) in enumerate(xy):
-            self.w["shape.csv"].writerow([f"{fsi.t:.6f}", i, f"{r:.5f}", f"{z:.5f}"])
-        self.files["shape.csv"].flush()
+            self.csv.row("shape.csv", [f"{fsi.t:.6f}", i, f"{r:.5f}", f"{z:.5f}"], flush=False)
+        self.csv.files["shape.csv"].flush()
         self.shapes.append((fsi.t, xy))
         g = self.setup.geometry
         png = self.out / f"frames/vorticity_{k:04d}.png"
@@ -357,14 +353,12 @@ class _Writers:
         self.frames.append(png)
 
     def close(self, t, margin_mm, string_mm):
-        from ..output import frames_to_mp4, margin_png
+        from ..output import margin_png
 
-        for f in self.files.values():
-            f.close()
+        self.csv.close()
         if len(t):
             margin_png(self.out / "margin.png", t, margin_mm, string_mm, self.shapes)
-        if len(self.frames) > 1:
-            frames_to_mp4(self.out / "vorticity.mp4", self.frames, fps=10)
+        close_frames(self.out, self.frames)
 
 
 def run(calibration, cycles: float = 1, resolution="coarse", out_dir="bell-out", force: bool = False,
@@ -421,27 +415,22 @@ def run(calibration, cycles: float = 1, resolution="coarse", out_dir="bell-out",
     wr = _Writers(out, fsi, tm, setup)
     rest = 1e3 * (X_A + fsi.displacement_at(A))
     ts, fz, margins, strings, walls = [], [], [], [], []
+
+    def observe(info):
+        f = fsi.force(list(BODY))
+        d_mm, _ = string_motion(gait, info.t)
+        margin = 1e3 * (X_A + fsi.displacement_at(A))
+        spt = 1e3 * (tm.mesh.p[:, S] + fsi.displacement_at(S))
+        wr.row(info.t, f, d_mm, margin, spt, int(phase_of(gait, info.t)), info.jmin)
+        ts.append(info.t)
+        fz.append(f[1])
+        margins.append(margin)
+        strings.append(d_mm)
+        walls.append(info.wall_s)
+        return f[1], margin
+
     try:
-        wr.frame(fsi, 0)
-        for k in range(1, n_steps + 1):
-            try:
-                info = fsi.step()
-            except MatcalError as exc:
-                raise ConvergenceError(f"{exc}; outputs up to t = {fsi.t:.4f} s kept in {out}") from None
-            f = fsi.force(list(BODY))
-            d_mm, _ = string_motion(gait, info.t)
-            margin = 1e3 * (X_A + fsi.displacement_at(A))
-            spt = 1e3 * (tm.mesh.p[:, S] + fsi.displacement_at(S))
-            wr.row(info.t, f, d_mm, margin, spt, int(phase_of(gait, info.t)), info.jmin)
-            ts.append(info.t)
-            fz.append(f[1])
-            margins.append(margin)
-            strings.append(d_mm)
-            walls.append(info.wall_s)
-            if k % every == 0:
-                wr.frame(fsi, k // every)
-            if progress is not None:
-                progress(replace(info, step=k, n_steps=n_steps), f[1], margin)
+        run_steps(fsi, n_steps, every, out, observe, wr.frame, progress)
     finally:
         wr.close(np.array(ts), np.array(margins).reshape(-1, 2), np.array(strings).reshape(-1, 2))
     return BellResult(np.array(ts), np.array(fz), np.array(margins).reshape(-1, 2),

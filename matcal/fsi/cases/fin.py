@@ -18,19 +18,19 @@ unit depth and for the submerged depth, N), ``tip.png``, vorticity frames
 """
 from __future__ import annotations
 
-import csv
 import logging
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from ...errors import ConvergenceError, InputError, MatcalError
+from ...errors import InputError
 from ..ale import rigid_motion
 from ..coupling import MonolithicFSI, SolidProperties
 from ..fluid import FluidProperties
 from ..meshing import FinGeometry, fin_tank
 from ..output import claim_outputs
+from ..runner import run_steps
 
 __all__ = ["FinSetup", "RESOLUTIONS", "FinResult", "solid_from_record", "build", "run", "run_case",
            "OUTPUTS"]
@@ -168,51 +168,42 @@ def build(solid: SolidProperties, resolution: str = "coarse", setup: FinSetup = 
 
 
 class _Writers:
-    """CSV rows flushed per step; VTK files plus a .pvd index rewritten atomically."""
+    """tip.csv / forces.csv rows flushed per step; the VTK series and vorticity frames per frame."""
 
     def __init__(self, out: Path, tm, setup: FinSetup):
+        from ..output import PvdSeries
+        from ..runner import CsvSeries
+
         self.out, self.tm, self.setup = out, tm, setup
-        (out / "vtk").mkdir(parents=True, exist_ok=True)
         (out / "frames").mkdir(parents=True, exist_ok=True)
-        self.tip_f = open(out / "tip.csv", "w", newline="")
-        self.force_f = open(out / "forces.csv", "w", newline="")
-        self.tip_w, self.force_w = csv.writer(self.tip_f), csv.writer(self.force_f)
-        self.tip_w.writerow(["t_s", "x_mm", "y_mm"])
-        self.force_w.writerow(["t_s", "fx_N", "fy_N", "fx_N_per_m", "fy_N_per_m", "angle_deg"])
-        self.pvd: list[tuple[float, str]] = []
+        self.csv = CsvSeries(out, {"tip.csv": ["t_s", "x_mm", "y_mm"],
+                                   "forces.csv": ["t_s", "fx_N", "fy_N", "fx_N_per_m", "fy_N_per_m",
+                                                  "angle_deg"]})
+        self.pvd = PvdSeries(out, "fin")
         self.frames: list[Path] = []
 
     def row(self, t, tip_mm, f, angle):
-        self.tip_w.writerow([f"{t:.6f}", f"{tip_mm[0]:.6f}", f"{tip_mm[1]:.6f}"])
         d = self.setup.depth_m
-        self.force_w.writerow([f"{t:.6f}", f"{f[0] * d:.6e}", f"{f[1] * d:.6e}", f"{f[0]:.6e}",
-                               f"{f[1]:.6e}", f"{np.degrees(angle):.5f}"])
-        self.tip_f.flush()
-        self.force_f.flush()
+        self.csv.row("tip.csv", [f"{t:.6f}", f"{tip_mm[0]:.6f}", f"{tip_mm[1]:.6f}"])
+        self.csv.row("forces.csv", [f"{t:.6f}", f"{f[0] * d:.6e}", f"{f[1] * d:.6e}", f"{f[0]:.6e}",
+                                    f"{f[1]:.6e}", f"{np.degrees(angle):.5f}"])
 
     def frame(self, fsi, k: int):
-        from ...atomic import atomic_write_text
-        from ..output import vorticity_png, write_vtu
+        from ..output import vorticity_png
 
-        name = f"vtk/fin_{k:04d}.vtu"
-        write_vtu(self.out / name, fsi)
-        self.pvd.append((fsi.t, name))
-        items = "\n".join(f'    <DataSet timestep="{t:.6f}" part="0" file="{n}"/>' for t, n in self.pvd)
-        atomic_write_text(self.out / "fin.pvd", '<?xml version="1.0"?>\n<VTKFile type="Collection" '
-                          f'version="0.1">\n  <Collection>\n{items}\n  </Collection>\n</VTKFile>\n', force=True)
+        self.pvd.add(fsi, k)
         png = self.out / f"frames/vorticity_{k:04d}.png"
         vorticity_png(png, fsi, self.setup.geometry, title=f"t = {fsi.t:.3f} s")
         self.frames.append(png)
 
     def close(self, t, tip_mm):
-        from ..output import frames_to_mp4, tip_png
+        from ..output import tip_png
+        from ..runner import close_frames
 
-        self.tip_f.close()
-        self.force_f.close()
+        self.csv.close()
         if len(t):
             tip_png(self.out / "tip.png", t, tip_mm, self.setup.geometry.free_length * 1e3)
-        if len(self.frames) > 1:
-            frames_to_mp4(self.out / "vorticity.mp4", self.frames, fps=10)
+        close_frames(self.out, self.frames)
 
 
 def run(calibration, cycles: int = 1, resolution: str = "coarse", out_dir="fin-out",
@@ -251,25 +242,20 @@ def run(calibration, cycles: int = 1, resolution: str = "coarse", out_dir="fin-o
     out.mkdir(parents=True, exist_ok=True)
     wr = _Writers(out, tm, setup)
     ts, tips, forces, walls = [], [], [], []
+
+    def observe(info):
+        u = fsi.displacement_at(A)
+        tip = np.array([(L + u[0]) * 1e3, u[1] * 1e3])
+        f = fsi.force(["interface", "connector"])
+        wr.row(info.t, tip, f, setup.angle(info.t)[0])
+        ts.append(info.t)
+        tips.append(tip)
+        forces.append(f * setup.depth_m)
+        walls.append(info.wall_s)
+        return (tip,)
+
     try:
-        wr.frame(fsi, 0)
-        for k in range(1, n_steps + 1):
-            try:
-                info = fsi.step()
-            except MatcalError as exc:
-                raise ConvergenceError(f"{exc}; outputs up to t = {fsi.t:.4f} s kept in {out}") from None
-            u = fsi.displacement_at(A)
-            tip = np.array([(L + u[0]) * 1e3, u[1] * 1e3])
-            f = fsi.force(["interface", "connector"])
-            wr.row(info.t, tip, f, setup.angle(info.t)[0])
-            ts.append(info.t)
-            tips.append(tip)
-            forces.append(f * setup.depth_m)
-            walls.append(info.wall_s)
-            if k % every == 0:
-                wr.frame(fsi, k // every)
-            if progress is not None:
-                progress(replace(info, step=k, n_steps=n_steps), tip)
+        run_steps(fsi, n_steps, every, out, observe, wr.frame, progress)
     finally:
         wr.close(np.array(ts), np.array(tips).reshape(-1, 2))
     return FinResult(np.array(ts), np.array(tips), np.array(forces), fsi.n_dofs, n_steps, fsi.dt,
