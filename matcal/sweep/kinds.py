@@ -273,7 +273,7 @@ def _bell_setup(p: dict):
     from ..fsi.gait import Gait
 
     gait = Gait(**{k: p[k] for k in GAIT_FIELDS if p.get(k) is not None})
-    kw = {k: p[k] for k in ("solid_law", "bell_file") if p.get(k) is not None}
+    kw = {k: p[k] for k in ("solid_law", "bell_file", "attachment") if p.get(k) is not None}
     return dataclasses.replace(BellSetup(), gait=gait, **kw)
 
 
@@ -316,6 +316,7 @@ BELL = Kind("bell", {
     "solid_law": Param("str", choices=("homogenised", "isotropic"),
                        doc="six-fin homogenised bell law (default) or the records' isotropic law"),
     "bell_file": Param("path", doc="bell specimen file (fins, membranes)"),
+    "attachment": Param("str", choices=("line", "point"), doc="string attachment on the underside"),
     **{k: Param("float", doc=f"gait {k}") for k in GAIT_FIELDS}},
     _run_bell, _check_bell, ("fz_peak_N", "fz_impulse_Ns", "margin_travel_mm"),
     "the axisymmetric bell FSI case")
