@@ -68,6 +68,8 @@ def run(args) -> int:
 
     quiet = max(logging.WARNING, logging.getLogger().getEffectiveLevel())
     logging.getLogger("distributed").setLevel(quiet)   # the cluster's chatter only with -v
+    # closing the LocalCluster kills workers that do not stop within 4 s: expected, not news
+    logging.getLogger("distributed.nanny").setLevel(max(quiet, logging.ERROR))
 
     if args.scheduler and (args.workers or args.sequential):
         from ..errors import InputError
