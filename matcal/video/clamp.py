@@ -1,10 +1,26 @@
 """The clamp block in an image: its face towards the strip and the lab origin on it.
 
-:func:`find_clamp` takes the largest very dark block (below 40 % of the
-paper level in the brightest colour channel) and fits its face towards the
-strip as a straight line through sub-pixel dark -> paper step positions
-(:func:`fit_line`, robust total least squares). :func:`clamp_origin` puts the
-lab-frame origin where the strip's mid-line meets that face.
+:func:`find_clamp` works for any look of the block (anodised black with
+screws, bare aluminium, white 3D print):
+
+1. The block is where the paper's grid is hidden
+   (:func:`matcal.video.cover.paper_view`, grid visibility below 0.4): an
+   opening wider than the strip removes the strip; of the large hidden
+   regions (at least half the largest) the one farthest towards the clamp
+   side is the block (:func:`clamp_region`).
+2. Its boundary towards the strip gives coarse face points, one per pixel
+   column (row) of the block.
+3. Each is refined on a profile along the face normal through the
+   **ink-free grey darkness** ``G`` (``1 - I / paper`` projected on grey,
+   orthogonal to the grid ink's colour: grid lines vanish, black, grey and
+   white blocks and their shadows stay): the face is the strongest step of
+   ``G`` within two pitches (or 0.6 visibility windows) of the coarse boundary (gradient peak, parabola
+   refined). Profiles whose far side is hidden (the strip leaving the
+   block) are left out.
+4. The face is the robust total-least-squares line through the refined points.
+
+:func:`clamp_origin` puts the lab-frame origin where the strip's mid-line
+meets that face.
 """
 from __future__ import annotations
 
@@ -14,7 +30,11 @@ import numpy as np
 
 from ..errors import MeasurementError
 
-__all__ = ["Clamp", "find_clamp", "fit_line", "clamp_origin"]
+__all__ = ["Clamp", "find_clamp", "clamp_region", "fit_line", "clamp_origin", "SIDE_NORMAL"]
+
+#: outward face normal (towards the strip) of each clamp side, image px.
+SIDE_NORMAL = {"left": np.array([1.0, 0.0]), "right": np.array([-1.0, 0.0]),
+               "top": np.array([0.0, 1.0])}
 
 
 @dataclass(frozen=True)
@@ -25,72 +45,108 @@ class Clamp:
     d: np.ndarray        # (2,) unit direction along the face
     normal: np.ndarray   # (2,) unit, pointing away from the block (towards the strip)
     box: tuple           # (x, y, w, h) px bounding box of the block
+    mask: np.ndarray = None   # (h, w) bool, the block (strip removed)
 
 
-def find_clamp(M, side: str, min_area_px: float) -> Clamp:
-    """Largest dark block and its face towards the strip.
+def clamp_region(visibility, side: str, strip_px: float, min_area_px: float) -> np.ndarray:
+    """The block: a large grid-hidden region towards the clamp side, strip opened away, (h, w) bool."""
+    import cv2
+    hidden = (visibility < 0.4).astype(np.uint8)
+    k = int(max(2.2 * strip_px, 5)) | 1
+    hidden = cv2.morphologyEx(hidden, cv2.MORPH_OPEN, cv2.getStructuringElement(cv2.MORPH_RECT, (k, k)))
+    n, lab, stats, cent = cv2.connectedComponentsWithStats(hidden)
+    if n < 2:
+        raise MeasurementError("clamp block not found (no region hiding the grid)")
+    area = stats[:, cv2.CC_STAT_AREA].astype(float)
+    area[0] = 0.0
+    if area.max() < min_area_px:
+        raise MeasurementError("clamp block not found (no large region hiding the grid)")
+    # of the large hidden regions, the one farthest towards the clamp side
+    cand = np.nonzero(area >= 0.5 * area.max())[0]
+    big = int(cand[np.argmin(cent[cand] @ SIDE_NORMAL[side])])
+    return lab == big
+
+
+def grey_darkness(image, paper_bgr, ink_dir) -> np.ndarray:
+    """``(1 - I / paper)`` projected on grey orthogonal to the ink colour, (h, w) float32."""
+    g = np.ones(3) - (np.ones(3) @ ink_dir) * ink_dir
+    if np.linalg.norm(g) < 0.3:          # grey ink: no colour to separate it by
+        g = np.ones(3)
+    g = g / np.linalg.norm(g)
+    D = 1.0 - (image.astype(np.float32) + 1.0) / (np.asarray(paper_bgr, np.float32) + 1.0)
+    return (D @ g.astype(np.float32)).astype(np.float32)
+
+
+def find_clamp(image, view, side: str, strip_px: float, pitch_px: float,
+               min_area_px: float) -> Clamp:
+    """Clamp block and its face towards the strip (see module doc).
 
     Parameters
     ----------
-    M : (h, w) ndarray
-        Brightest colour channel of the image (dark block: < 40 % of the paper level).
+    image : (h, w, 3) uint8 BGR
+    view : PaperView
+        :func:`matcal.video.cover.paper_view` of this image.
     side : {"left", "right", "top"}
         Where the clamp is (``spec.setup.clamp_side``).
+    strip_px, pitch_px : float
+        Strip thickness and grid pitch, px.
     min_area_px : float
         Smallest accepted block area, px^2.
     """
-    import cv2
-    Mn = M / float(np.percentile(M, 95))
-    dark = (Mn < 0.4).astype(np.uint8)
-    dark = cv2.morphologyEx(dark, cv2.MORPH_OPEN, np.ones((5, 5), np.uint8))
-    n, lab, stats, _ = cv2.connectedComponentsWithStats(dark)
-    if n < 2:
-        raise MeasurementError("clamp block not found (no large dark region in the frame)")
-    big = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
-    x, y, w, h, area = stats[big]
-    if area < min_area_px:
-        raise MeasurementError("clamp block not found (dark region too small)")
-    blk = lab == big
-    normal = {"left": np.array([1.0, 0.0]), "right": np.array([-1.0, 0.0]),
-              "top": np.array([0.0, 1.0])}[side]
-    pts = _face_points(Mn, blk, normal, (x, y, w, h))
+    blk = clamp_region(view.visibility, side, strip_px, min_area_px)
+    G = grey_darkness(image, view.paper_bgr, view.ink_dir)
+    normal = SIDE_NORMAL[side]
+    coarse = _boundary(blk, normal)
+    pts = _refine_face(G, view.visibility, coarse, normal, max(2.0 * pitch_px, 0.6 * view.window_px))
     if len(pts) < 6:
-        raise MeasurementError("clamp edge not found (face of the dark block not visible)")
+        raise MeasurementError("clamp edge not found (face of the block not visible)")
     p0, d = fit_line(pts)
     if d @ np.array([-normal[1], normal[0]]) < 0:
         d = -d
     nrm = np.array([d[1], -d[0]])
     nrm = nrm if nrm @ normal > 0 else -nrm
-    return Clamp(p0=p0, d=d, normal=nrm, box=(int(x), int(y), int(w), int(h)))
+    ys, xs = np.nonzero(blk)
+    box = (int(xs.min()), int(ys.min()), int(xs.max() - xs.min() + 1), int(ys.max() - ys.min() + 1))
+    return Clamp(p0=p0, d=d, normal=nrm, box=box, mask=blk)
 
 
-def _face_points(V, blk, normal, box):
-    """Sub-pixel positions of the dark->paper step on the block's face, (m, 2) px."""
-    x, y, w, h = box
-    horiz = abs(normal[0]) > 0.5
-    Vt = V if horiz else V.T
-    bt = blk if horiz else blk.T
-    lo, hi = (y, y + h) if horiz else (x, x + w)
-    pts = []
-    for r in range(lo + 2, hi - 2):
-        cols = np.nonzero(bt[r])[0]
-        if len(cols) == 0:
-            continue
-        edge = cols.max() if (normal[0] if horiz else normal[1]) > 0 else cols.min()
-        step = 1 if (normal[0] if horiz else normal[1]) > 0 else -1
-        prof = Vt[r, np.clip(edge + step * np.arange(-6, 10), 0, Vt.shape[1] - 1)]
-        inside, outside = np.median(prof[:4]), np.median(prof[-5:])
-        if outside - inside < 0.3:
-            continue                     # strip or another object beyond the face
-        half = 0.5 * (inside + outside)
-        k = np.nonzero(prof >= half)[0]
-        if len(k) == 0 or k[0] == 0:
-            continue
-        k = k[0]
-        f = (half - prof[k - 1]) / (prof[k] - prof[k - 1])
-        pos = edge + step * (k - 6 - 1 + f)
-        pts.append((pos, r) if horiz else (r, pos))
-    return np.array(pts, float)
+def _boundary(blk, normal):
+    """Outermost block pixel of each column (row) towards ``normal``, (m, 2) px (x, y)."""
+    horiz = abs(normal[0]) > 0.5           # face normal along x: scan rows
+    b = blk if horiz else blk.T
+    sgn = normal[0] if horiz else normal[1]
+    rows = np.nonzero(b.any(axis=1))[0]
+    if len(rows) < 8:
+        return np.zeros((0, 2))
+    rows = rows[2:-2]                       # block corners are rounded by the opening
+    idx = np.arange(b.shape[1])
+    last = np.array([idx[b[r]].max() if sgn > 0 else idx[b[r]].min() for r in rows], float)
+    last = last + 0.5 * sgn
+    return np.column_stack([last, rows]) if horiz else np.column_stack([rows, last])
+
+
+def _refine_face(G, vis, coarse, normal, R):
+    """Strongest step of G along the normal within ``R`` px of each coarse point, (m, 2) px."""
+    from .march import sample_image
+    if len(coarse) == 0:
+        return coarse
+    t = np.array([-normal[1], normal[0]])
+    o = np.arange(-R, R + 0.125, 0.25)
+    along = np.arange(-1.0, 1.5, 1.0)
+    pts = coarse[:, None, None, :] + o[None, None, :, None] * normal + along[None, :, None, None] * t
+    prof = np.nanmean(sample_image(G, pts), axis=1)                     # (m, n_o)
+    far = coarse[:, None, :] + np.array([R + 2.0, R + 4.0])[None, :, None] * normal
+    far_vis = sample_image(vis, far).min(axis=1)
+    from scipy.ndimage import gaussian_filter1d
+    grad = np.abs(gaussian_filter1d(np.nan_to_num(prof), 2.0, axis=1, order=1))
+    k = np.argmax(grad[:, 1:-1], axis=1) + 1
+    r = np.arange(len(k))
+    a, b, c = grad[r, k - 1], grad[r, k], grad[r, k + 1]
+    den = a - 2 * b + c
+    frac = np.where(den < 0, 0.5 * (a - c) / np.where(den < 0, den, -1.0), 0.0)
+    off = o[k] + frac * (o[1] - o[0])
+    ok = np.isfinite(prof).all(axis=1) & (far_vis > 0.5) & (b > 0)
+    return (coarse + off[:, None] * normal)[ok]
 
 
 def fit_line(pts):
@@ -106,21 +162,25 @@ def fit_line(pts):
     return c, d
 
 
-def clamp_origin(clamp: Clamp, stations, clamped: bool = False):
+def clamp_origin(clamp: Clamp, stations, clamped: bool = False, root_dir=None):
     """Clamp edge on the mid-line: the first stations' lateral offset from the
     face, fitted as a quadratic in the distance from the face, at distance 0.
 
-    ``clamped``: the quadratic has no linear term (the strip leaves the clamp
-    along the face normal), fitted over the first 20 stations -- for noisy
-    (translucent) station centres.
+    The strip may leave the face at an angle (a rotated root): the fit keeps
+    its linear term. ``clamped``: fitted over the first 20 stations with the
+    slope fixed by ``root_dir`` (the root direction from
+    :func:`matcal.video.root.find_root`) -- for noisy (translucent band)
+    station centres, whose free linear term would amplify their noise at
+    the face.
     """
     pts = np.array([s.c for s in stations[:20 if clamped else 10]])
     rel = pts - clamp.p0
     a = rel @ clamp.normal          # distance from the face
     b = rel @ clamp.d               # position along the face
-    if clamped and len(pts) >= 5:
+    if clamped and root_dir is not None and len(pts) >= 5:
+        slope = float(root_dir @ clamp.d) / float(root_dir @ clamp.normal)
         A = np.column_stack([np.ones_like(a), a * a])
-        return clamp.p0 + np.linalg.lstsq(A, b, rcond=None)[0][0] * clamp.d
+        return clamp.p0 + np.linalg.lstsq(A, b - slope * a, rcond=None)[0][0] * clamp.d
     deg = 2 if len(pts) >= 5 else (1 if len(pts) >= 2 else 0)
     b0 = np.polyval(np.polyfit(a, b, deg), 0.0) if deg else b[0]
     return clamp.p0 + b0 * clamp.d

@@ -1,7 +1,7 @@
 """Following the strip from the clamp face: stations, edge finders, march, tip.
 
-Step 3 of :func:`matcal.video.strip.measure_strip`: from the clamp face
-(:func:`start_point`) the strip is followed in steps (:func:`march`); at
+Step 3 of :func:`matcal.video.strip.measure_strip`: from the root on the
+clamp face (:func:`matcal.video.root.find_root`) the strip is followed in steps (:func:`march`); at
 each station the feature image is sampled along the normal
 (:func:`normal_profile`: bilinear, averaged over 5 samples along the strip)
 and both long edges are located with sub-pixel accuracy
@@ -22,20 +22,25 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import MeasurementError
-from .clamp import Clamp
 
 __all__ = ["Station", "sample_image", "normal_profile", "edges_opaque", "edges_rims",
-           "edges_box", "measure_station", "detect_look", "march", "tip_end", "start_point",
+           "edges_box", "measure_station", "detect_look", "march", "tip_end",
            "nanmean_rows", "finite_median", "finite_max"]
 
 
 def sample_image(E, pts):
     """Bilinear samples of E at (m, 2) px points (outside -> nan)."""
     import cv2
-    m = pts.reshape(-1, 1, 2).astype(np.float32)
+    flat = pts.reshape(-1, 2).astype(np.float32)
+    n = len(flat)
+    cols = 4096 if n > 4096 else max(n, 1)
+    rows = -(-n // cols)                       # remap maps must stay below 32767 per side
+    m = np.full((rows * cols, 2), -1e4, np.float32)
+    m[:n] = flat
+    m = m.reshape(rows, cols, 2)
     out = cv2.remap(E, m[..., 0], m[..., 1], cv2.INTER_LINEAR,
                     borderMode=cv2.BORDER_CONSTANT, borderValue=np.nan)
-    return out.reshape(pts.shape[:-1])
+    return out.reshape(-1)[:n].reshape(pts.shape[:-1])
 
 
 def nanmean_rows(vals) -> np.ndarray:
@@ -248,35 +253,3 @@ def tip_end(E, last: Station, w_exp, look):
         wv = np.maximum(v[win] - outer, 0.0)
         s = float(o[win] @ wv / wv.sum()) if wv.sum() > 0 else o[k]
     return last.c + s * t
-
-
-def start_point(E, clamp: Clamp, w_exp):
-    """First station just outside the clamp face, centred on the strip band.
-
-    The line parallel to the face (within the face's extent) is probed every
-    quarter strip width; at each probe the band is measured as opaque and as
-    translucent, and the best-contrast band of plausible width wins.
-    """
-    x, y, bw, bh = clamp.box
-    corners = np.array([[x, y], [x + bw, y], [x, y + bh], [x + bw, y + bh]], float)
-    along = (corners - clamp.p0) @ clamp.d
-    span = np.arange(along.min(), along.max(), 0.5)
-    pts = clamp.p0 + 1.0 * w_exp * clamp.normal + span[:, None] * clamp.d
-    h, w = E.shape
-    inside = (pts[:, 0] > 1) & (pts[:, 0] < w - 2) & (pts[:, 1] > 1) & (pts[:, 1] < h - 2)
-    pts = pts[inside]
-    if len(pts) < 4:
-        raise MeasurementError("strip not found at the clamp edge")
-    best = None
-    for j in range(0, len(pts), max(1, int(0.5 * w_exp))):     # probe every w/4 px
-        for look in ("opaque", "translucent"):
-            st = measure_station(E, pts[j], clamp.normal, w_exp, look)
-            if st is None or not (0.6 < st.width / w_exp < 1.4):
-                continue
-            st = measure_station(E, st.c, clamp.normal, w_exp, look) or st
-            score = st.contrast * (1 - abs(st.width / w_exp - 0.95))
-            if best is None or score > best[0]:
-                best = (score, st.c)
-    if best is None:
-        raise MeasurementError("strip not found at the clamp edge")
-    return best[1], clamp.normal

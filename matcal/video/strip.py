@@ -34,7 +34,8 @@ The result is on the PAPER plane scale: a strip standing in front of the
 paper appears enlarged by ``D/(D-h)`` (the ``parallax`` effect, left to the
 diagnosis, not corrected here).
 
-Modules: :mod:`matcal.video.clamp` (step 2), :mod:`matcal.video.march`
+Modules: :mod:`matcal.video.cover` (grid visibility), :mod:`matcal.video.clamp`
+and :mod:`matcal.video.root` (step 2), :mod:`matcal.video.march`
 (step 3: stations, edge finders, tip), :mod:`matcal.video.translucent`
 (step 3, the lightened-band path); this module holds the feature image
 (step 1), the lab frame (step 4) and :func:`measure_strip`.
@@ -48,7 +49,9 @@ import numpy as np
 
 from ..errors import InputError, MeasurementError
 from .clamp import Clamp, clamp_origin, find_clamp
-from .march import detect_look, march, start_point, tip_end
+from .cover import paper_view
+from .march import detect_look, march, tip_end
+from .root import find_root
 from .translucent import follow_band, grid_line_mask, lightening, tip_translucent
 
 __all__ = ["StripMeasurement", "measure_strip", "strip_feature", "lightening", "grid_line_mask", "tip_translucent", "find_clamp", "Clamp"]
@@ -98,7 +101,7 @@ class StripMeasurement:
 
 
 # ---------------------------------------------------------------- feature image
-def strip_feature(image, pitch_px: float, strip_px: float) -> tuple:
+def strip_feature(image, pitch_px: float, strip_px: float, clamp=None, paper_bgr=None) -> tuple:
     """Ink-free darkness ``E``, brightness relative to paper ``V`` and the raw
     brightest channel ``M``, each (h, w) float32.
 
@@ -109,9 +112,20 @@ def strip_feature(image, pitch_px: float, strip_px: float) -> tuple:
         Grid pitch in px (sizes the line filter).
     strip_px : float
         Expected strip thickness in px (the paper model must fill it).
+    clamp : (h, w) bool ndarray, optional
+        The clamp block; painted with ``paper_bgr`` before the paper model
+        so that a block brighter than the paper does not bleed into it.
     """
     img = image.astype(np.float32)
-    paper, n = paper_model(img, pitch_px, strip_px)
+    if clamp is not None and paper_bgr is not None:
+        import cv2
+        k = int(max(strip_px, 3)) | 1
+        grown = cv2.dilate(clamp.astype(np.uint8), np.ones((k, k), np.uint8)) > 0
+        img_p = img.copy()
+        img_p[grown] = np.asarray(paper_bgr, np.float32)
+        paper, n = paper_model(img_p, pitch_px, strip_px)
+    else:
+        paper, n = paper_model(img, pitch_px, strip_px)
     mx = img.max(axis=2)
     D = 1.0 - (img + 1.0) / (paper + 1.0)      # linear in coverage (blurred edges)
     perp = D - (D @ n)[..., None] * n
@@ -210,10 +224,13 @@ def measure_strip(image, camera, spec, step_mm: float = 0.5, look: str | None = 
         raise InputError("image size differs from the calibrated camera's")
     mmpp = camera.mm_per_px
     w_exp = spec.geometry.thickness_mm / mmpp
-    E, _, M = feature if feature is not None else strip_feature(img, camera.pitch_mm / mmpp, w_exp)
+    pitch_px = camera.pitch_mm / mmpp
     side = spec.setup.clamp_side
-    clamp = find_clamp(M, side, min_area_px=(2.0 / mmpp) ** 2)
-    start, t0 = start_point(E, clamp, w_exp)
+    view = paper_view(img, camera)
+    clamp = find_clamp(img, view, side, w_exp, pitch_px, min_area_px=(2.0 / mmpp) ** 2)
+    E, _, M = feature if feature is not None else strip_feature(
+        img, pitch_px, w_exp, clamp=clamp.mask, paper_bgr=view.paper_bgr)
+    start, t0 = find_root(E, clamp, w_exp)
     lk = look or detect_look(E, start, t0, w_exp)
     free_px = spec.geometry.free_length_mm / mmpp
     stations = march(E, start, t0, w_exp, step_mm / mmpp, lk, 1.1 * free_px)
@@ -225,7 +242,7 @@ def measure_strip(image, camera, spec, step_mm: float = 0.5, look: str | None = 
         tip_px = tip_end(E, stations[-1], w_exp, lk)
     while len(stations) > 2 and (stations[-1].c - tip_px) @ stations[-1].t > -0.25 * w_exp:
         stations.pop()                    # stations on the end face itself or beyond the tip
-    origin = clamp_origin(clamp, stations, clamped=band)
+    origin = clamp_origin(clamp, stations, clamped=band, root_dir=t0)
     c_px = np.vstack([origin, _smooth([s.c for s in stations]), tip_px])
     edges = np.array([[s.left, s.right] for s in stations])
     edges = np.vstack([edges[:1], edges, edges[-1:]])

@@ -1,0 +1,105 @@
+"""Where the graph paper is seen: grid visibility, paper colour and ink colour.
+
+The camera model says where every grid line must be. Comparing the image
+darkness on the predicted line pixels with the darkness between the lines,
+over a window of two pitches, gives the local line contrast; divided by its
+median over the frame it is the **grid visibility** ``~1`` on open paper and
+``~0`` wherever something hides the paper -- a clamp block of any colour
+(black, aluminium, white), an opaque strip, a hand. No threshold on colour or
+brightness is involved, so the clamp's look does not matter.
+
+The same line / between-line split gives the paper colour (median of the
+between-line pixels of open paper) and the grid ink's colour direction in
+log-darkness space (``1 - I / paper``), used by :mod:`matcal.video.clamp`.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["PaperView", "paper_view", "line_distance_px"]
+
+
+@dataclass(frozen=True)
+class PaperView:
+    """What the camera model predicts and the image shows of the paper.
+
+    Attributes
+    ----------
+    visibility : (h, w) float32
+        Local grid-line contrast over its frame median (1: open paper, 0: hidden).
+    on_line : (h, w) bool
+        Pixels within half a pixel of a predicted grid line.
+    paper_bgr : (3,) float
+        Paper colour between the lines (median over open paper), BGR.
+    ink_dir : (3,) float
+        Unit colour direction of the grid ink in ``1 - I / paper`` (BGR).
+    window_px : int
+        Side of the visibility window, px (its spatial resolution).
+    """
+
+    visibility: np.ndarray
+    on_line: np.ndarray
+    paper_bgr: np.ndarray
+    ink_dir: np.ndarray
+    window_px: int
+
+
+def line_distance_px(camera, shape, pitch_mm: float | None = None) -> np.ndarray:
+    """Distance of every pixel to the nearest predicted grid line of pitch
+    ``pitch_mm`` (default the camera's minor pitch), (h, w) float32, px."""
+    h, w = shape
+    yy, xx = np.mgrid[0:h, 0:w]
+    uv = camera.px_to_mm(np.column_stack([xx.ravel(), yy.ravel()]).astype(float))
+    p = camera.pitch_mm if pitch_mm is None else pitch_mm
+    f = uv / p
+    d_mm = np.min(np.abs(f - np.round(f)), axis=1) * p
+    return (d_mm / camera.mm_per_px).reshape(h, w).astype(np.float32)
+
+
+def paper_view(image, camera, major_every: int = 10) -> PaperView:
+    """Grid visibility, line pixels, paper and ink colour of one frame.
+
+    The minor lines are used when they are at least 4.5 px apart (window:
+    two pitches), else the major lines every ``major_every`` pitches
+    (window: one major pitch).
+
+    Parameters
+    ----------
+    image : (h, w, 3) uint8 BGR
+    camera : CameraModel
+        Fitted on this view of the paper.
+    """
+    import cv2
+    img = np.asarray(image)
+    pitch_px = camera.pitch_mm / camera.mm_per_px
+    minor = pitch_px >= 4.5
+    p_mm = camera.pitch_mm * (1 if minor else major_every)
+    dist = line_distance_px(camera, img.shape[:2], p_mm)
+    p_px = p_mm / camera.mm_per_px
+    on = dist < 0.5
+    off = dist > max(1.5, 0.3 * p_px)
+    dark = 255.0 - img.min(axis=2).astype(np.float32)
+    k = int(max((2.0 if minor else 1.0) * p_px, 5)) | 1
+
+    def local_mean(sel):
+        s = sel.astype(np.float32)
+        num = cv2.boxFilter(dark * s, -1, (k, k), normalize=False)
+        den = cv2.boxFilter(s, -1, (k, k), normalize=False)
+        return np.where(den >= 2.0, num / np.maximum(den, 1.0), np.nan)
+
+    con = local_mean(on) - local_mean(off)
+    good = np.isfinite(con)
+    ref = float(np.median(con[good]))
+    vis = np.where(good, con / max(ref, 1e-3), 1.0).astype(np.float32)     # unknown: open
+    open_ = vis > 0.6
+    f = img.astype(np.float32)
+    paper = np.median(f[open_ & off], axis=0) if (open_ & off).sum() > 100 else \
+        np.percentile(f.reshape(-1, 3), 90, axis=0)
+    D = 1.0 - (f + 1.0) / (paper + 1.0)
+    ink = D[open_ & on].mean(axis=0) - D[open_ & off].mean(axis=0) if (open_ & on).any() \
+        else np.ones(3)
+    nrm = float(np.linalg.norm(ink))
+    ink = ink / nrm if nrm > 0 else np.ones(3) / np.sqrt(3.0)
+    return PaperView(visibility=vis, on_line=on, paper_bgr=paper, ink_dir=ink, window_px=k)
