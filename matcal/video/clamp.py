@@ -97,7 +97,7 @@ def find_clamp(image, view, side: str, strip_px: float, pitch_px: float,
     G = grey_darkness(image, view.paper_bgr, view.ink_dir)
     normal = SIDE_NORMAL[side]
     coarse = _boundary(blk, normal)
-    pts = _refine_face(G, view.visibility, coarse, normal, max(2.0 * pitch_px, 0.6 * view.window_px))
+    pts = _refine_face(G, view, coarse, normal, max(2.0 * pitch_px, 0.6 * view.window_px))
     if len(pts) < 6:
         raise MeasurementError("clamp edge not found (face of the block not visible)")
     p0, d = fit_line(pts)
@@ -125,8 +125,13 @@ def _boundary(blk, normal):
     return np.column_stack([last, rows]) if horiz else np.column_stack([rows, last])
 
 
-def _refine_face(G, vis, coarse, normal, R):
-    """Strongest step of G along the normal within ``R`` px of each coarse point, (m, 2) px."""
+def _refine_face(G, view, coarse, normal, R, line_px: float = 1.5):
+    """Strongest step of G along the normal within ``R`` px of each coarse point, (m, 2) px.
+
+    Samples within ``line_px`` of a predicted grid line are replaced by the
+    profile interpolated across them (a line next to a pale block's face
+    would otherwise be its strongest step).
+    """
     from .march import sample_image
     if len(coarse) == 0:
         return coarse
@@ -135,8 +140,10 @@ def _refine_face(G, vis, coarse, normal, R):
     along = np.arange(-1.0, 1.5, 1.0)
     pts = coarse[:, None, None, :] + o[None, None, :, None] * normal + along[None, :, None, None] * t
     prof = np.nanmean(sample_image(G, pts), axis=1)                     # (m, n_o)
+    near_line = sample_image(view.line_dist, pts[:, 1]) < line_px
+    prof = _bridge(prof, near_line)
     far = coarse[:, None, :] + np.array([R + 2.0, R + 4.0])[None, :, None] * normal
-    far_vis = sample_image(vis, far).min(axis=1)
+    far_vis = sample_image(view.visibility, far).min(axis=1)
     from scipy.ndimage import gaussian_filter1d
     grad = np.abs(gaussian_filter1d(np.nan_to_num(prof), 2.0, axis=1, order=1))
     k = np.argmax(grad[:, 1:-1], axis=1) + 1
@@ -147,6 +154,17 @@ def _refine_face(G, vis, coarse, normal, R):
     off = o[k] + frac * (o[1] - o[0])
     ok = np.isfinite(prof).all(axis=1) & (far_vis > 0.5) & (b > 0)
     return (coarse + off[:, None] * normal)[ok]
+
+
+def _bridge(prof, gap):
+    """Rows of ``prof`` (m, n) linearly interpolated across the ``gap`` samples."""
+    out = prof.copy()
+    x = np.arange(prof.shape[1])
+    for i in range(len(prof)):
+        ok = ~gap[i] & np.isfinite(prof[i])
+        if 2 <= ok.sum() < len(x):
+            out[i] = np.interp(x, x[ok], prof[i, ok])
+    return out
 
 
 def fit_line(pts):

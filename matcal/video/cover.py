@@ -29,8 +29,8 @@ class PaperView:
     ----------
     visibility : (h, w) float32
         Local grid-line contrast over its frame median (1: open paper, 0: hidden).
-    on_line : (h, w) bool
-        Pixels within half a pixel of a predicted grid line.
+    line_dist : (h, w) float32
+        Distance to the nearest predicted minor grid line, px.
     paper_bgr : (3,) float
         Paper colour between the lines (median over open paper), BGR.
     ink_dir : (3,) float
@@ -40,7 +40,7 @@ class PaperView:
     """
 
     visibility: np.ndarray
-    on_line: np.ndarray
+    line_dist: np.ndarray
     paper_bgr: np.ndarray
     ink_dir: np.ndarray
     window_px: int
@@ -76,7 +76,8 @@ def paper_view(image, camera, major_every: int = 10) -> PaperView:
     pitch_px = camera.pitch_mm / camera.mm_per_px
     minor = pitch_px >= 4.5
     p_mm = camera.pitch_mm * (1 if minor else major_every)
-    dist = line_distance_px(camera, img.shape[:2], p_mm)
+    minor_dist = line_distance_px(camera, img.shape[:2])
+    dist = minor_dist if minor else line_distance_px(camera, img.shape[:2], p_mm)
     p_px = p_mm / camera.mm_per_px
     on = dist < 0.5
     off = dist > max(1.5, 0.3 * p_px)
@@ -102,4 +103,4 @@ def paper_view(image, camera, major_every: int = 10) -> PaperView:
         else np.ones(3)
     nrm = float(np.linalg.norm(ink))
     ink = ink / nrm if nrm > 0 else np.ones(3) / np.sqrt(3.0)
-    return PaperView(visibility=vis, on_line=on, paper_bgr=paper, ink_dir=ink, window_px=k)
+    return PaperView(visibility=vis, line_dist=minor_dist, paper_bgr=paper, ink_dir=ink, window_px=k)

@@ -174,10 +174,35 @@ class TipTracker:
         wv = np.maximum(v[win] - outer, 0.0)
         return c + (float(o[win] @ wv / wv.sum()) if wv.sum() > 0 else o[k]) * d
 
+    def _shift(self, image, P, t, half_w: float = 4.0):
+        """Lateral offset (px) of the band from stations P (m, 2) across t, searched
+        within ``half_w`` widths: box match of the strip's width on each
+        station's profile, median over the stations; 0 when none is found."""
+        from .root import band_score
+        n = np.array([-t[1], t[0]])
+        o = np.arange(-half_w * self.w, half_w * self.w + 0.25, 0.5)
+        along = np.arange(-2.0, 2.5, 2.0)
+        pts = (P[:, None, None, :] + along[None, :, None, None] * t
+               + o[None, None, :, None] * n)
+        V = (self._E_at(image, pts) if self.look == "opaque"
+             else sample_image(self._L, pts)).mean(axis=1)
+        best = []
+        for v in V:
+            sc = band_score(v, 0.5, 0.5 * self.w)
+            if np.isfinite(sc).any() and np.nanmax(sc) > 0:
+                best.append(o[int(np.nanargmax(sc))])
+        return float(np.median(best)) if len(best) >= max(3, len(P) // 2) else 0.0
+
     def _locate(self, image, pred, t):
-        """Tip (px), tangent and quality around the predicted tip; None if lost."""
+        """Tip (px), tangent and quality around the predicted tip; None if lost.
+
+        The band is first searched across the strip within four widths of
+        the prediction (:meth:`_shift`), then measured sub-pixel there.
+        """
         ks = np.arange(self.reach, 0.99, -self.station_step)
         P = pred - (ks * self.w)[:, None] * t
+        sh = self._shift(image, P, t) * np.array([-t[1], t[0]])
+        P, pred = P + sh, pred + sh
         cs, ok, con = self._centres(image, P, t)
         if ok.sum() < max(3, len(ks) // 2):
             return None
@@ -312,7 +337,8 @@ def track_tip(media, camera=None, spec=None, stations_mm=None, progress=None,
     pandas.DataFrame
         Columns ``t_s`` (s), ``x_mm``, ``y_mm`` (lab frame: origin at the clamp
         edge on the mid-line, y up; paper-plane scale), ``quality`` (0..1),
-        then the station columns. ``df.attrs`` holds the camera summary and the
+        ``lost`` (1 where the tip was not found: positions NaN, quality 0;
+        a warning says how many), then the station columns. ``df.attrs`` holds the camera summary and the
         timing report (dropped / duplicated frames) and ``attrs["camera"]``
         (:meth:`CameraModel.to_dict`).
 
@@ -355,8 +381,13 @@ def _frame(rows, tracker, reader, camera, pd):
     ok = np.all(np.isfinite(tips), axis=1)
     if ok.sum() < 0.5 * len(rows):
         raise MeasurementError(f"strip tip lost in {np.sum(~ok)} of {len(rows)} frames")
+    if not ok.all():
+        log.warning("strip tip lost in %d of %d frames (%.1f %%): flagged in column 'lost', "
+                    "their positions left empty (a fit leaves them out and resamples "
+                    "across them)", np.sum(~ok), len(rows), 100.0 * np.mean(~ok))
     lab[ok] = tracker.to_lab(tips[ok])
-    df = pd.DataFrame({"t_s": t, "x_mm": lab[:, 0], "y_mm": lab[:, 1], "quality": q})
+    df = pd.DataFrame({"t_s": t, "x_mm": lab[:, 0], "y_mm": lab[:, 1], "quality": q,
+                       "lost": (~ok).astype(np.int8)})
     for j, (s, _, _) in enumerate(tracker.stations):
         pts = np.array([r[3][j] for r in rows])
         good = np.all(np.isfinite(pts), axis=1)
@@ -368,7 +399,8 @@ def _frame(rows, tracker, reader, camera, pd):
                      "fps": reader.fps, "timestamps": reader.report.source,
                      "dropped_frames": list(reader.report.dropped),
                      "duplicated_frames": list(reader.report.duplicated),
-                     "look": tracker.look, "camera": camera.to_dict()})
+                     "look": tracker.look, "camera": camera.to_dict(),
+                     "frames_lost": int(np.sum(~ok))})
     return df
 
 
