@@ -5,6 +5,11 @@
     python benchmarks/diagnose.py --cost     # only the cost ratio
     python benchmarks/diagnose.py --alarms   # only the false-alarm rates (20 seeds each)
     python benchmarks/diagnose.py --effects  # the injected-effect table
+    python benchmarks/diagnose.py --independent [--cases N] [--seed S] [--jobs 2] [--out DIR]
+        # confusion matrix on scenes of the independent generator (tests/indep):
+        # N cases per vocabulary effect, N clean sag + N clean decay, N/3 per
+        # out-of-vocabulary effect, through matcal.pipeline; writes DIR/cases.json,
+        # DIR/cases.csv, DIR/summary.json (default DIR out/independent, not versioned)
 
 Prints figures and ratios; asserts nothing (the tests do that).
 """
@@ -175,13 +180,77 @@ def effects_table():
               f"| {d.before.rms:.3f} / {d.after.rms:.3f} | {d.unexplained_structure} |")
 
 
+def _one_case(args):
+    case, workdir, supported = args
+    import cv2
+    cv2.setNumThreads(1)
+    from indep.confusion import run_case
+    return run_case(case, workdir=workdir, supported=supported)
+
+
+def independent(n_cases=30, seed=0, jobs=2, out=None, looks="supported"):
+    """Confusion matrix of the diagnosis on independent scenes (see tests/indep/confusion.py)."""
+    import csv
+    import json
+    import multiprocessing as mp
+
+    from indep.confusion import case_list, format_summary, summarise
+
+    out = Path(out or ROOT / "out" / "independent")
+    out.mkdir(parents=True, exist_ok=True)
+    cases = case_list(n_cases, seed)
+    work = out / "work"
+    work.mkdir(exist_ok=True)
+    print(f"== independent scenes: {len(cases)} cases, seed {seed}, {jobs} job(s), "
+          f"looks {looks} ==", flush=True)
+    t0 = time.perf_counter()
+    rows = []
+    jobs_args = [(c, str(work), looks == "supported") for c in cases]
+    with open(out / "cases.jsonl", "w") as log, \
+            mp.get_context("fork").Pool(max(1, jobs), maxtasksperchild=10) as pool:
+        for k, row in enumerate(pool.imap_unordered(_one_case, jobs_args)):
+            rows.append(row)
+            log.write(json.dumps(row, default=str) + "\n")
+            log.flush()
+            print(f"[{k + 1}/{len(cases)}] {row['id']}: {row['outcome']}"
+                  + (f" ({row['error']})" if row.get("error") else "")
+                  + f"  {row['seconds']:.0f} s, elapsed {time.perf_counter() - t0:.0f} s",
+                  flush=True)
+    rows.sort(key=lambda r: r["id"])
+    summary = summarise(rows)
+    summary.update({"seed": seed, "cases_per_effect": n_cases, "jobs": jobs, "looks": looks,
+                    "wall_s": time.perf_counter() - t0})
+    (out / "cases.json").write_text(json.dumps(rows, indent=1, default=str))
+    (out / "summary.json").write_text(json.dumps(summary, indent=1, default=str))
+    keys = sorted({k for r in rows for k in r if k not in ("effects", "trace")})
+    with open(out / "cases.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=keys, extrasaction="ignore")
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: (json.dumps(v) if isinstance(v, (list, dict)) else v)
+                        for k, v in r.items()})
+    print(format_summary(summary))
+    print(f"wall time {summary['wall_s']:.0f} s; rows in {out / 'cases.json'}")
+    return summary
+
+
 def main():
     ap = argparse.ArgumentParser()
+    ap.add_argument("--independent", action="store_true")
+    ap.add_argument("--cases", type=int, default=30, help="--independent: cases per effect")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--out", default=None)
+    ap.add_argument("--looks", choices=("supported", "all"), default="supported",
+                    help="--independent: looks within matcal's filming guide, or all looks")
     ap.add_argument("--effects", action="store_true")
     ap.add_argument("--thesis", action="store_true")
     ap.add_argument("--cost", action="store_true")
     ap.add_argument("--alarms", action="store_true")
     a = ap.parse_args()
+    if a.independent:
+        independent(a.cases, a.seed, a.jobs, a.out, a.looks)
+        return
     every = not (a.thesis or a.cost or a.alarms or a.effects)
     if a.effects or every:
         effects_table()
