@@ -13,6 +13,8 @@ import pytest
 from indep.confusion import case_list, run_case
 
 _ALL = {c[0]: c for c in case_list(3, seed=11)}
+pytestmark = pytest.mark.slow   # until measured on today's main (default test once it is)
+
 SUBSET = ["clean-sag-000", "clean-sag-001", "clean-sag-002", "clean-decay-000",
           "parallax-sag-000", "clamp_rotation-sag-000", "gravity_tilt-sag-000",
           "initial_curvature-sag-000", "air_drag-decay-000", "coulomb_friction-decay-000"]

@@ -28,15 +28,9 @@ SAG_LOOKS = [
     pytest.param("blue", "anodised", (1280, 720), id="blue-anodised-720"),
     pytest.param("red", "anodised", (1920, 1080), id="red-anodised-1080"),
     pytest.param("white_translucent", "anodised", (1920, 1080), id="translucent-anodised-1080"),
-    pytest.param("red", "aluminium", (1280, 720), id="red-aluminium-720",
-                 marks=_fails("matcal.video.clamp: 'clamp block not found (no large dark "
-                              "region in the frame)' for a bare aluminium clamp")),
-    pytest.param("blue", "printed_white", (1920, 1080), id="blue-printedwhite-1080",
-                 marks=_fails("matcal.video.clamp: 'clamp block not found' for a white "
-                              "3D-printed clamp")),
-    pytest.param("black", "anodised", (1280, 720), id="black-anodised-720",
-                 marks=_fails("matcal.video.strip: 'strip not found at the clamp edge' for a "
-                              "black strip leaving a dark clamp")),
+    pytest.param("red", "aluminium", (1280, 720), id="red-aluminium-720"),
+    pytest.param("blue", "printed_white", (1920, 1080), id="blue-printedwhite-1080"),
+    pytest.param("black", "anodised", (1280, 720), id="black-anodised-720"),
 ]
 
 
