@@ -64,3 +64,39 @@ def test_out_is_a_file(spec, tmp_path, capsys):
     f.write_text("x")
     assert main(["sweep", str(spec), "--out", str(f), "--sequential"]) == 2
     assert "not a directory" in capsys.readouterr().err
+
+
+def test_ctrl_c_stops_the_workers_and_keeps_finished_tasks(spec, tmp_path):
+    """SIGINT to the whole process group, as a terminal's Ctrl-C: exit 130, one line,
+    finished task folders whole, no process of the sweep left."""
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    for i in range(3, 8):
+        write_decay_trace(spec.parent / f"decay{i}.csv", zeta=0.01 + 0.005 * i, seed=i)
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "matcal", "sweep", str(spec), "--out", str(out),
+                             "--workers", "1"], stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    t0 = time.perf_counter()
+    while not (out / "tasks").is_dir() and time.perf_counter() - t0 < 240 and proc.poll() is None:
+        time.sleep(0.5)
+    assert proc.poll() is None, "the sweep ended before it could be interrupted"
+    os.killpg(proc.pid, signal.SIGINT)
+    err = proc.communicate(timeout=60)[1]
+    assert proc.returncode == 130 and err.strip().splitlines()[-1] == "matcal: interrupted"
+    assert "Traceback" not in err
+    finished = list((out / "tasks").iterdir())
+    assert 1 <= len(finished) < 8
+    assert all((d / "task.json").is_file() and (d / "calibration.json").is_file() for d in finished)
+    assert len(pd.read_csv(out / "results.csv")) == len(finished)
+    left = subprocess.run(["ps", "-o", "pid=,args=", "-g", str(proc.pid)], capture_output=True,
+                          text=True).stdout
+    deadline = time.perf_counter() + 20
+    while left.strip() and time.perf_counter() < deadline:      # the workers go with the sweep
+        time.sleep(0.5)
+        left = subprocess.run(["ps", "-o", "pid=,args=", "-g", str(proc.pid)],
+                              capture_output=True, text=True).stdout
+    assert not left.strip(), left

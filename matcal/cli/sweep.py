@@ -66,10 +66,9 @@ def run(args) -> int:
 
     import distributed  # noqa: F401  (its import sets its own log level: override it after)
 
-    quiet = max(logging.WARNING, logging.getLogger().getEffectiveLevel())
-    logging.getLogger("distributed").setLevel(quiet)   # the cluster's chatter only with -v
-    # closing the LocalCluster kills workers that do not stop within 4 s: expected, not news
-    logging.getLogger("distributed.nanny").setLevel(max(quiet, logging.ERROR))
+    # the cluster's chatter (start, shutdown, workers killed on close) only with -v
+    verbose = logging.getLogger().getEffectiveLevel() <= logging.INFO
+    logging.getLogger("distributed").setLevel(logging.INFO if verbose else logging.ERROR)
 
     if args.scheduler and (args.workers or args.sequential):
         from ..errors import InputError

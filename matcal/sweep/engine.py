@@ -20,12 +20,16 @@ import json
 import logging
 import os
 import shutil
+import signal
 import tempfile
+import threading
 import time
 import traceback
 import uuid
 from dataclasses import dataclass
 from pathlib import Path
+
+from distributed.diagnostics.plugin import WorkerPlugin
 
 from ..errors import InputError, MatcalError
 from .kinds import KINDS
@@ -101,7 +105,27 @@ def open_client(scheduler: str | None = None, workers: int | None = None,
         raise InputError(f"--workers must be >= 1, got {n}")
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=processes,
                            dashboard_address=None, silence_logs=logging.ERROR)
-    return Client(cluster, set_as_default=False), cluster
+    client = Client(cluster, set_as_default=False)
+    if processes:
+        client.register_plugin(IgnoreInterrupt())
+    return client, cluster
+
+
+class IgnoreInterrupt(WorkerPlugin):
+    """Worker plugin: local worker processes leave Ctrl-C to the sweep, which stops them.
+
+    (Ctrl-C reaches every process of the terminal's group; a worker that
+    handled it itself would die mid-task with a traceback instead of being closed.)
+    """
+
+    name = "matcal-ignore-interrupt"
+
+    def setup(self, worker):
+        if threading.current_thread() is threading.main_thread():
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+    def teardown(self, worker):
+        pass
 
 
 # ----------------------------------------------------------------- one task (in a worker)
@@ -284,10 +308,37 @@ def _run_sequential(todo, out, rows, tracker, flush):
 
 
 def _running(client, n_left: int) -> int:
+    """Tasks on a worker thread now (assigned ones beyond the threads are queued)."""
     try:
-        return min(n_left, sum(len(v) for v in client.processing().values()))
+        threads = sum(client.nthreads().values())
+        return min(n_left, threads, sum(len(v) for v in client.processing().values()))
     except Exception:  # the scheduler is busy or gone: the count is only for the display
         return 0
+
+
+class _Interrupt:
+    """Ctrl-C as a flag the polling loop checks (a KeyboardInterrupt raised inside a
+    library callback of the client's threads would otherwise be lost)."""
+
+    def __init__(self):
+        self.hit, self.old = False, None
+
+    def __enter__(self):
+        if threading.current_thread() is threading.main_thread():
+            self.old = signal.signal(signal.SIGINT, self._set)
+        return self
+
+    def _set(self, *_):
+        self.hit = True
+
+    def check(self):
+        if self.hit:
+            raise KeyboardInterrupt
+
+    def __exit__(self, *exc):
+        if self.old is not None:
+            signal.signal(signal.SIGINT, self.old)
+        return False
 
 
 def _run_dask(todo, out, rows, tracker, flush, client, poll_s: float = 0.5):
@@ -298,25 +349,32 @@ def _run_dask(todo, out, rows, tracker, flush, client, poll_s: float = 0.5):
     pending = set(futures)
     done_iter = as_completed(list(futures), loop=client.loop)
     try:
-        while pending:
-            tracker.report(_running(client, len(pending)))
-            finished = done_iter.next_batch(block=False)
-            if not finished:
-                time.sleep(poll_s)
-                continue
-            for fut in finished:
-                task = futures[fut]
-                pending.discard(fut)
-                try:
-                    rows[task.key] = fut.result()
-                except Exception as exc:          # worker killed, task lost
-                    rows[task.key] = _row_of_error(task, exc)
-                tracker.finish(rows[task.key])
-            flush()
-        tracker.report(0, force=True)
+        with _Interrupt() as ctrl_c:
+            _collect(futures, pending, done_iter, rows, tracker, flush, client, poll_s, ctrl_c)
     except BaseException:
         client.cancel(list(pending), force=True)
         raise
+
+
+def _collect(futures, pending, done_iter, rows, tracker, flush, client, poll_s, ctrl_c):
+    """Poll the futures until all are in: rows, progress, the table; Ctrl-C checked each poll."""
+    while pending:
+        ctrl_c.check()
+        tracker.report(_running(client, len(pending)))
+        finished = done_iter.next_batch(block=False)
+        if not finished:
+            time.sleep(poll_s)
+            continue
+        for fut in finished:
+            task = futures[fut]
+            pending.discard(fut)
+            try:
+                rows[task.key] = fut.result()
+            except Exception as exc:          # worker killed, task lost
+                rows[task.key] = _row_of_error(task, exc)
+            tracker.finish(rows[task.key])
+        flush()
+    tracker.report(0, force=True)
 
 
 def _clean_staging(out: Path) -> None:
@@ -397,6 +455,9 @@ def run_sweep(spec: SweepSpec, out, *, scheduler: str | None = None, workers: in
             owned.close()
         if cluster is not None:
             cluster.close()
+        for t in todo:                   # finished while the run was stopping (Ctrl-C)
+            if t.key not in rows and read_done(out / "tasks" / t.name) is not None:
+                rows[t.key] = read_done(out / "tasks" / t.name)
         if rows:
             flush(final=True)
         _clean_staging(out)
