@@ -199,6 +199,8 @@ def independent(n_cases=30, seed=0, jobs=2, out=None, looks="supported"):
     out = Path(out or ROOT / "out" / "independent")
     out.mkdir(parents=True, exist_ok=True)
     cases = case_list(n_cases, seed)
+    # round-robin over the effect groups: a run stopped early still covers every group
+    cases = sorted(cases, key=lambda c: (int(c[0].rsplit("-", 1)[1]), c[0]))
     work = out / "work"
     work.mkdir(exist_ok=True)
     print(f"== independent scenes: {len(cases)} cases, seed {seed}, {jobs} job(s), "

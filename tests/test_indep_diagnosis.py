@@ -13,8 +13,6 @@ import pytest
 from indep.confusion import case_list, run_case
 
 _ALL = {c[0]: c for c in case_list(3, seed=11)}
-pytestmark = pytest.mark.slow   # until measured on today's main (default test once it is)
-
 SUBSET = ["clean-sag-000", "clean-sag-001", "clean-sag-002", "clean-decay-000",
           "parallax-sag-000", "clamp_rotation-sag-000", "gravity_tilt-sag-000",
           "initial_curvature-sag-000", "air_drag-decay-000", "coulomb_friction-decay-000"]
@@ -27,14 +25,30 @@ def rows(tmp_path_factory):
             for cid in SUBSET}
 
 
-@pytest.mark.parametrize("cid", SUBSET)
+#: cases whose measurement fails on today's main (strict: a fix shows up as XPASS)
+MEASUREMENT_FAILS = {
+    "clean-sag-000": "matcal.video.strip: 'strip not found: only 4.0 mm of the 30.08 mm free "
+                     "length could be followed' (translucent Ecoflex sag photo, JPEG, right "
+                     "clamp, green ink)",
+    "gravity_tilt-sag-000": "matcal.video.strip: 'strip tip not found (strip may leave the "
+                            "frame)' (translucent Ecoflex sag photo, JPEG, blue ink, grid "
+                            "turned 1.2 deg against gravity)",
+}
+
+
+def _cases(ids):
+    return [pytest.param(c, marks=pytest.mark.xfail(strict=True, reason=MEASUREMENT_FAILS[c]))
+            if c in MEASUREMENT_FAILS else c for c in ids]
+
+
+@pytest.mark.parametrize("cid", _cases(SUBSET))
 def test_measured_and_no_named_effect_out_of_range(rows, cid):
     r = rows[cid]
     assert r["outcome"] != "failed", r["error"]
     assert not r["out_of_range"], r["out_of_range"]
 
 
-@pytest.mark.parametrize("cid", [c for c in SUBSET if c.startswith("clean")])
+@pytest.mark.parametrize("cid", _cases([c for c in SUBSET if c.startswith("clean")]))
 def test_clean_scene_no_false_alarm_and_parameters_recovered(rows, cid):
     r = rows[cid]
     assert r["outcome"] != "failed", r["error"]
