@@ -195,3 +195,24 @@ def test_named_effect_says_how_it_passed(spec):
     sh = p["parameter_shift"]["E"]
     assert sh["before"] == pytest.approx(d.before.params["E"])
     assert sh["after"] == pytest.approx(d.after.params["E"])
+
+
+def test_taper_record_uncertainty_covers_the_plain_fit(spec):
+    """A taper: the loop names a curvature (low confidence) and then finds only an
+    impossible clamp rotation for what is left -- it cannot decide, so the record's E
+    (the refit's) carries an uncertainty that covers the plain fit's E too."""
+    from matcal.diagnose.best import sag_result
+    from matcal.fit.modulus import SagProblem
+    s, xy = truth_sag(spec, E_TRUE, taper=0.3)
+    prob = SagProblem(measure(s, xy, noise=NOISE, seed=11, every=2), spec, model="rod")
+    d = diagnose_sag(None, spec, problem=prob)
+    assert d.unexplained_structure and d.out_of_range
+    res = sag_result(d, d.before.state)
+    E, (lo, hi) = res.params["E"].value, res.params["E"].ci95
+    assert E == pytest.approx(d.after.params["E"])
+    assert lo <= d.before.params["E"] <= hi and lo <= E <= hi
+    assert "ambiguity" in res.budget["E"]
+    # a clean diagnosis is left alone
+    c = diagnose_sag(measure(*_case(spec, "parallax")[:2], noise=NOISE, seed=11, every=2), spec,
+                     model="rod")
+    assert "ambiguity" not in sag_result(c, c.before.state).budget["E"]

@@ -7,10 +7,10 @@ Maxwell through the corrected modal damping) and ``measurement.period_s`` /
 ``diagnosis.before``. The effect's confidence (structure left after it) is
 reported, never used to keep a fit the diagnosis shows to be worse.
 
-When the loop cannot decide between look-alikes (``diagnosis.ambiguous``),
-the value is the better fit's and its uncertainty is widened by an
-``ambiguity`` budget term so that the 95 % interval covers every look-alike's
-refit.
+When the loop cannot decide -- look-alikes (``diagnosis.ambiguous``), or
+effects named while unexplained structure remains -- the value is the better
+fit's and its uncertainty is widened by an ``ambiguity`` budget term so that
+the 95 % interval covers every look-alike's refit and the plain fit.
 
 - :func:`sag_result` -- the FitResult of the sag record (E and the effect
   parameters);
@@ -32,12 +32,19 @@ Z95 = 1.959963984540054
 
 def ambiguity_spread(diag, name: str, value: float) -> float:
     """Largest distance (parameter unit) from ``value`` to ``name``'s range over the
-    look-alike refits of ``diag.ambiguous`` (0 when there are none)."""
+    look-alike refits of ``diag.ambiguous``, and to the plain fit's value when the
+    diagnosis named effects but what is left is unexplained and the loop's last step
+    found only an impossible or ambiguous explanation for it (it cannot tell whether
+    the named effects are the explanation); 0 otherwise."""
     d = 0.0
     for a in getattr(diag, "ambiguous", ()) or ():
         lohi = a.get("parameters", {}).get(name)
         if lohi is not None:
             d = max(d, abs(lohi[0] - value), abs(lohi[1] - value))
+    if diag.effects and diag.unexplained_structure and (diag.out_of_range or diag.ambiguous):
+        v0 = diag.before.result.params.get(name)
+        if v0 is not None and math.isfinite(v0.value):
+            d = max(d, abs(v0.value - value))
     return d
 
 
@@ -57,9 +64,11 @@ def sag_result(diag, plain):
     extra = _covering_std(res.stderr("E"), spread)
     if extra > 0:
         res = res.with_input_uncertainty("ambiguity", {"E": 1.0}, extra, "Pa")
-        res = res.with_warning("the diagnosis could not tell look-alike effects apart "
-                               f"({', '.join('/'.join(a['names']) for a in diag.ambiguous)}): "
-                               "E's uncertainty covers every one of their refits")
+        why = (f"could not tell look-alike effects apart "
+               f"({', '.join('/'.join(a['names']) for a in diag.ambiguous)})" if diag.ambiguous
+               else "named effects, but what is left needs an impossible one")
+        res = res.with_warning(f"the diagnosis {why}: E's uncertainty covers the plain fit "
+                               "and every candidate refit")
     return res
 
 

@@ -76,6 +76,7 @@ class Plan:
     rayleigh_pair_mm: tuple | None
     rayleigh_pair_stderr: dict | None
     assumptions: dict
+    look_alikes: tuple = ()          # LookAlikes: the specimen's overhang, then two jointly
 
     def to_dict(self) -> dict:
         return {"sag": [asdict(r) for r in self.sag], "decay": [asdict(r) for r in self.decay],
@@ -83,7 +84,8 @@ class Plan:
                          "free_length_mm": self.best_free_length_mm,
                          "rayleigh_pair_mm": list(self.rayleigh_pair_mm) if self.rayleigh_pair_mm
                          else None, "rayleigh_pair_stderr": self.rayleigh_pair_stderr},
-                "assumptions": self.assumptions}
+                "assumptions": self.assumptions,
+                "look_alikes": [la.to_dict() for la in self.look_alikes]}
 
     def table(self) -> str:
         """Plain-text tables for the terminal."""
@@ -111,6 +113,7 @@ class Plan:
                              f"and {self.rayleigh_pair_mm[1]:.0f} mm (expected stderr alpha "
                              f"{s['alpha_per_s']:.3g} 1/s, beta {s['beta_s']:.3g} s at the guessed "
                              f"zeta)")
+        lines += _look_alike_lines(self.look_alikes)
         a = self.assumptions
         lines.append("")
         lines.append(f"assumed: centerline noise {a['sigma_mm']} mm/point, {a['points_per_mm']} "
@@ -119,6 +122,35 @@ class Plan:
                      f"decay {a['fps']} fps, {a['duration_s']} s, release {a['release_mm']} mm, "
                      f"zeta {a['zeta_guess']}")
         return "\n".join(lines)
+
+
+def _look_alike_lines(las) -> list:
+    """What one sag photo cannot tell apart, and what a second overhang buys (plain text)."""
+    from .identify import SAME_SIGNATURE, remedy
+    if not las:
+        return []
+    one = las[0]
+    L = one.overhangs_mm[0]
+    out = ["", f"look-alike effects in one sag photo at {L:.1f} mm overhang (separation: chi^2 "
+               f"margin at 1 % / 1 deg / 0.1 rad, {one.sigma_mm} mm noise; 10 is decisive)"]
+    pairs = one.pairs()
+    if not pairs:
+        out.append("  none: every pair separates by more than 10 at these magnitudes")
+    for a, b, c, sep in pairs:
+        same = " (same signature: no size of effect separates them)" \
+            if abs(c) >= SAME_SIGNATURE else ""
+        out.append(f"  {a} ~ {b}: correlation {c:+.2f}, separation {sep:.2g}{same}; "
+                   f"tell apart by {remedy(a, b)}")
+    if len(las) > 1:
+        j = las[1]
+        left = {(a, b) for a, b, _, _ in j.pairs()}
+        fixed = [f"{a} ~ {b}" for a, b, _, _ in pairs if (a, b) not in left]
+        out.append(f"  two overhangs fitted jointly ({j.overhangs_mm[0]:.0f} + "
+                   f"{j.overhangs_mm[1]:.0f} mm): "
+                   + (f"separates {', '.join(fixed)}" if fixed else "separates no further pair")
+                   + (f"; still alike: {', '.join(f'{a} ~ {b}' for a, b in sorted(left))}"
+                      if left else ""))
+    return out
 
 
 # ------------------------------------------------------------------ sag
@@ -247,9 +279,22 @@ def plan_tests(spec, E_guess, *, sigma_mm=0.05, points_per_mm=2.0, scale_rel_std
     best_dec = min(dec, key=lambda r: r.stderr_zeta_rel).free_length_mm if dec else None
     pair = _rayleigh_pair(dec, zeta_guess) if len(dec) >= 2 else None
     g = spec.geometry
+    las = _look_alikes(sspec, E_guess, best_sag, sigma_mm, points_per_mm)
     return Plan(sag, dec, best_sag, best_dec, pair[:2] if pair else None,
                 pair[2] if pair else None,
                 {"E_guess_Pa": float(E_guess), "sigma_mm": sigma_mm, "points_per_mm": points_per_mm,
                  "thickness_tol_mm": g.thickness_tol_mm, "density_rel_std": DENSITY_REL_STD,
                  "scale_rel_std": scale_rel_std, "fps": fps, "duration_s": duration_s,
-                 "release_mm": release_mm, "zeta_guess": zeta_guess, "plane": spec.plane})
+                 "release_mm": release_mm, "zeta_guess": zeta_guess, "plane": spec.plane},
+                las)
+
+
+def _look_alikes(spec, E_guess, best_mm, sigma_mm, points_per_mm) -> tuple:
+    """The look-alike matrix at the specimen's own overhang, then with a second overhang
+    (the plan's best, or 0.6 of the own one when that is within 20 %) fitted jointly."""
+    from .identify import look_alikes
+    own = spec.geometry.free_length_mm
+    other = best_mm if best_mm and abs(best_mm / own - 1) > 0.2 else 0.6 * own
+    return (look_alikes(spec, E_guess, (own,), sigma_mm=sigma_mm, points_per_mm=points_per_mm),
+            look_alikes(spec, E_guess, (own, other), sigma_mm=sigma_mm,
+                        points_per_mm=points_per_mm))
