@@ -300,6 +300,9 @@ class DecayDiagnosis:
             vals.update(self._phase_start(vals))
         if "second_mode" in effects and (start is None or "mode2_hz" not in start.params):
             vals.update(self._mode2_start(vals))
+        if "backbone" in effects and (start is None or "backbone_shift" not in start.params):
+            from .backbone import backbone_start      # start in the frequency sweep's basin
+            vals.update(backbone_start(self.t, self.x, vals))
         return [dataclasses_replace(p, value=p.clipped(vals[p.name])) for p in ps]
 
     def _phase_start(self, vals):
@@ -394,7 +397,8 @@ def _max_corr(result, pname, exclude=("E", "frequency_hz", "damping_ratio")) -> 
     if cov is None or pname not in result.names:
         return 0.0
     d = np.sqrt(np.clip(np.diag(cov), 1e-300, None))
-    c = np.abs(cov / np.outer(d, d))
+    with np.errstate(invalid="ignore"):          # undetermined parameters: inf / inf
+        c = np.abs(cov / np.outer(d, d))
     i = result.names.index(pname)
     keep = [j for j, n in enumerate(result.names) if j != i and n not in exclude]
     return float(np.nanmax(c[i, keep])) if keep else 0.0

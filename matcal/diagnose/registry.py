@@ -43,6 +43,9 @@ Physical ranges (defaults, all stated in :class:`SetUp`):
   model's f2 when a specimen is known, and never within 1 % (or 3 stderr)
   of an integer multiple k f1, k >= 2 (a harmonic is a measurement effect:
   large-swing kinematics, tracking, band-pass; not a mode);
+- ``backbone``: the relative frequency change at the initial amplitude
+  within +-10 % (a weakly nonlinear mode), its added damping >= 0
+  (:mod:`matcal.diagnose.backbone`);
 - ``gravity_prestress``: the fitted share of the self-weight stiffness in
   [0.5, 1.5] (1 = the full prestress).
 """
@@ -56,7 +59,7 @@ from typing import Callable
 __all__ = ["ParamDef", "EffectDef", "SetUp", "REGISTRY", "VOCABULARY", "EFFECT_NAMES",
            "SAG_CANDIDATES", "DECAY_CANDIDATES", "effect", "effects_for", "hook",
            "MAX_DEPTH_RATIO", "MAX_CLAMP_ROTATION_DEG", "MAX_GRAVITY_TILT_DEG",
-           "MAX_CURVATURE_TURN_RAD", "MODE2_TOLERANCE", "HARMONIC_TOLERANCE"]
+           "MAX_CURVATURE_TURN_RAD", "MODE2_TOLERANCE", "HARMONIC_TOLERANCE", "MAX_BACKBONE_SHIFT"]
 
 #: default largest depth of the strip plane in front of the paper / camera distance.
 MAX_DEPTH_RATIO = 0.1
@@ -70,6 +73,8 @@ MAX_CURVATURE_TURN_RAD = 0.5
 MODE2_TOLERANCE = 0.05
 #: relative distance from k f1 (k >= 2) within which a component is a harmonic.
 HARMONIC_TOLERANCE = 0.01
+#: largest |relative frequency change| of a ``backbone`` (weakly nonlinear, one mode).
+MAX_BACKBONE_SHIFT = 0.1
 
 
 @dataclass(frozen=True)
@@ -271,6 +276,20 @@ REGISTRY: dict[str, EffectDef] = {e.name: e for e in (
               "second mode excited at release, content {v}",
               "matcal.diagnose.decayterms:second_mode", "motion", "1", (-2.0, 2.0),
               "initial mode-2 amplitude / mode-1 amplitude", needs="resolved_above_2f1"),
+    EffectDef("backbone", "decay",
+              (ParamDef("backbone_shift", "1", 0.0, (-0.3, 0.3)),
+               ParamDef("backbone_shift_exponent", "1", 1.0, (0.25, 3.0)),
+               ParamDef("backbone_damping", "1", 0.0, (0.0, 0.5)),
+               ParamDef("backbone_damping_exponent", "1", 1.0, (0.25, 3.0))),
+              "1", lambda s: (-MAX_BACKBONE_SHIFT, MAX_BACKBONE_SHIFT),
+              "the frequency changes smoothly with amplitude and the damping ratio falls as the "
+              "amplitude falls (opposite to Coulomb friction)",
+              "amplitude-dependent stiffness and damping of a weakly nonlinear mode (microslip "
+              "in a joint or clamp, large-swing geometry)",
+              "frequency and damping change with amplitude (backbone), frequency shift {v} at "
+              "the initial amplitude", "matcal.diagnose.backbone:backbone",
+              label="relative frequency change at the initial amplitude",
+              needs="amplitude_change"),
     EffectDef("gravity_prestress", "decay", (ParamDef("gamma", "1", 0.0, (0.0, 3.0)),), "1",
               lambda s: (0.5, 1.5), "frequency far above the bending-only prediction",
               "tension from self-weight stiffens a hanging strip (bending-only baselines)",

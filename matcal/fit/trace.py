@@ -52,7 +52,7 @@ from .result import FitResult, Parameter, least_squares_fit
 from .tracefile import KINDS, Trace, read_trace
 from .tracefile import check_series as _check_series
 
-__all__ = ["Trace", "Backbone", "AmplitudeDependence", "DecayAnalysis",
+__all__ = ["Trace", "Backbone", "AmplitudeDependence", "DecayAnalysis", "signal_backbone",
            "read_trace", "analyse_trace", "bandpass", "band_gain", "dominant_frequency",
            "KINDS", "DEFAULT_BAND_FRACTION", "BAND_GAIN_WARN"]
 
@@ -271,6 +271,20 @@ def _backbone(tp: np.ndarray, vp: np.ndarray, half_window: int) -> Backbone:
         amp.append(math.exp(icpt))
         tt.append(tp[k])
     return Backbone(np.asarray(tt), np.asarray(amp), np.asarray(fr), np.asarray(ze))
+
+
+def signal_backbone(t_s: np.ndarray, y: np.ndarray, f_hz: float,
+                    half_window: int = 2) -> Backbone:
+    """The backbone of a signal that holds one mode already (e.g. band-passed).
+
+    ``t_s``, ``y`` : (n,) uniform samples (s, signal unit); ``f_hz`` the mode's
+    frequency (sets the extremum refinement). Non-finite points are left out.
+    """
+    t, y = np.asarray(t_s, float), np.asarray(y, float)
+    fs = 1.0 / float(np.median(np.diff(t)))
+    hw = max(1, int(round(fs / (8.0 * f_hz))))
+    tp, vp = _extrema(t, y - np.median(y), half_width=hw, min_gap=_min_gap(fs, f_hz))
+    return _finite_backbone(_backbone(tp, vp, half_window))[0]
 
 
 def _log_decrement(vp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -1,0 +1,100 @@
+"""The ``backbone`` effect: frequency and damping ratio as smooth functions of amplitude.
+
+A weakly nonlinear mode decays along its *backbone*: its frequency and its
+damping ratio change with the amplitude ``A`` of the swing. Two physical
+sources matter for matcal's decays:
+
+- **microslip in a joint or at a clamp** (the real LMS record of
+  shared/reference/real: a jointed structure): the slipping area grows with
+  the amplitude, so the stiffness falls (softening, the frequency rises as
+  the decay proceeds) and the damping grows with amplitude, roughly as a
+  power of ``A`` (Iwan/Segalman joints: dissipation per cycle ``~ A^(2+n)``,
+  ``0 < n <= 1``);
+- **geometric nonlinearity** of a large swing (a hanging strip, a Duffing
+  oscillator: ``f(A) = f0 (1 + 3 k3 A^2 / (8 k1))``, exponent 2).
+
+The model extension, in the cycle-averaged single-mode decay of
+:mod:`matcal.diagnose.decayterms` (``x = c + A(t) cos(phase(t))``)::
+
+    zeta(A) = zeta_0 + zeta_1 (A / A_0)^p        -dA/dt = zeta(A) w A
+    f(A)    = f_0 (1 + kappa (A / A_0)^q)         dphase/dt = 2 pi f(A)
+
+with ``A_0`` the fitted initial amplitude, ``zeta_0`` and ``f_0`` the fit's
+``damping_ratio`` and ``frequency_hz`` (the small-amplitude, linear values:
+what the record reports as the amplitude-independent part),
+``backbone_shift`` = ``kappa`` (relative frequency change at ``A_0``, the
+headline value: < 0 softening), ``backbone_shift_exponent`` = ``q``,
+``backbone_damping`` = ``zeta_1`` >= 0 (damping ratio added at ``A_0``) and
+``backbone_damping_exponent`` = ``p``; both exponents in [0.25, 3].
+
+Signature (what separates it from its look-alikes): the measured backbone's
+frequency changes monotonically with amplitude and its damping ratio falls
+as the amplitude falls. Coulomb friction has the opposite damping trend
+(its equivalent ``zeta = 2 mu / (pi w^2 A)`` rises as ``A`` falls) and no
+frequency change; air drag has ``p = 1`` and no frequency change.
+
+:func:`backbone` is the registry's model hook; :func:`backbone_start` the
+start values from the measured backbone, so the refit starts in the basin
+of the frequency sweep (a sweep of several cycles of phase over the record
+is far outside the plain fit's basin).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["backbone", "backbone_start", "PARAMS", "MAX_SHIFT"]
+
+#: the effect's parameters, in registry order (headline first).
+PARAMS = ("backbone_shift", "backbone_shift_exponent", "backbone_damping",
+          "backbone_damping_exponent")
+#: largest |relative frequency change| over a decay that is still a weakly
+#: nonlinear backbone of one mode (the averaged single-mode model's premise).
+MAX_SHIFT = 0.1
+
+
+def backbone(p: dict, w: float) -> dict:
+    """Model hook: ``{"rate": A -> extra -dA/dt, "dfreq": A -> relative frequency change}``.
+
+    Parameters
+    ----------
+    p : dict
+        The decay fit's parameters, with ``amplitude_mm`` (A_0, signal unit)
+        and the four ``backbone_*`` parameters (:data:`PARAMS`).
+    w : float
+        Linear angular frequency, rad/s.
+    """
+    a0 = max(float(p["amplitude_mm"]), 1e-300)
+    kappa, q = p["backbone_shift"], p["backbone_shift_exponent"]
+    z1, pe = p["backbone_damping"], p["backbone_damping_exponent"]
+    return {"rate": lambda A: z1 * w * A * (A / a0) ** pe,
+            "dfreq": lambda A: kappa * (A / a0) ** q}
+
+
+def backbone_start(t_s: np.ndarray, x: np.ndarray, vals: dict) -> dict:
+    """Start values from the signal's measured backbone (cycle-by-cycle f and zeta vs A).
+
+    Straight-line fits (exponents 1) of the backbone's frequency and damping
+    ratio against ``A / A_0`` give ``f_0``, ``kappa``, ``zeta_0`` and
+    ``zeta_1``; ``vals`` holds the current start (``frequency_hz``,
+    ``amplitude_mm``, ...). Returns the values to update, {} when the
+    signal has too few cycles for a backbone.
+    """
+    from ..fit.trace import signal_backbone
+
+    bb = signal_backbone(t_s, x, vals["frequency_hz"])
+    if bb.amplitude.size < 6:
+        return {}
+    u = bb.amplitude / max(float(vals["amplitude_mm"]), 1e-300)
+    M = np.column_stack([np.ones_like(u), u])
+    (f0, df), *_ = np.linalg.lstsq(M, bb.frequency_hz, rcond=None)
+    (z0, z1), *_ = np.linalg.lstsq(M, bb.damping_ratio, rcond=None)
+    if not (f0 > 0 and all(math.isfinite(v) for v in (f0, df, z0, z1))):
+        return {}
+    z1 = max(float(z1), 0.0)
+    z0 = max(float(z0), 1e-5)
+    return {"frequency_hz": float(f0), "damping_ratio": z0,
+            "backbone_shift": float(np.clip(df / f0, -0.25, 0.25)),
+            "backbone_shift_exponent": 1.0, "backbone_damping": z1,
+            "backbone_damping_exponent": 1.0}
