@@ -47,36 +47,41 @@ def test_registered_with_range_and_hook():
     e = REGISTRY["backbone"]
     assert e.test == "decay" and e.param.name == "backbone_shift" and e.param.null == 0.0
     assert e.range() == (-0.1, 0.1)
-    parts = backbone({"amplitude_mm": 2.0, "backbone_shift": -0.01,
-                      "backbone_shift_exponent": 2.0, "backbone_damping": 0.003,
-                      "backbone_damping_exponent": 1.0}, 100.0)
+    parts = backbone({"amplitude_mm": 2.0, "backbone_shift": -0.01, "backbone_damping": 0.003,
+                      "backbone_exponent": 2.0}, 100.0)
     assert parts["dfreq"](2.0) == pytest.approx(-0.01) and parts["dfreq"](1.0) == pytest.approx(-0.0025)
-    assert parts["rate"](1.0) == pytest.approx(0.003 * 100.0 * 1.0 * 0.5)
+    assert parts["rate"](1.0) == pytest.approx(0.003 * 100.0 * 1.0 * 0.25)
 
 
-def test_softening_backbone_is_recovered_and_named():
-    """Duffing softening (-1 % at the start) with quadratic drag (zeta 0.002 -> 0.004)."""
-    beta, c = -0.08 / 3, 0.002 * 3 * math.pi / 4
-    an, d = diagnose(*oscillator(beta=beta, c_drag=c))
+@pytest.mark.parametrize("shift", [-0.01, pytest.param(-0.03, marks=pytest.mark.slow)])
+def test_softening_backbone_is_recovered_and_named(shift):
+    """A softening Duffing spring, time-integrated: f(A) = f0 (1 + 3 beta A^2 / 8)."""
+    beta = 8 * shift / 3                                 # shift at A = 1
+    an, d = diagnose(*oscillator(beta=beta))
     names = [e.name for e in d.effects]
     assert names and names[0] == "backbone", d.summary()
     assert "coulomb_friction" not in names
     p = d.after.params
-    a0 = p["amplitude_mm"]
-    # truth at the fit's initial amplitude (stated tolerances)
+    a0 = p["amplitude_mm"]                               # the analysed window's start
     assert p["backbone_shift"] == pytest.approx(3 * beta * a0 ** 2 / 8, rel=0.05)
-    assert p["backbone_shift_exponent"] == pytest.approx(2.0, abs=0.2)
-    assert p["damping_ratio"] == pytest.approx(ZETA0, rel=0.1)
-    zeta_a0 = p["damping_ratio"] + p["backbone_damping"]
-    assert zeta_a0 == pytest.approx(ZETA0 + 4 * c * a0 / (3 * math.pi), rel=0.05)
+    assert p["backbone_exponent"] == pytest.approx(2.0, abs=0.1)
+    assert p["backbone_damping"] < 0.05 * ZETA0          # no amplitude-dependent damping
+    assert p["damping_ratio"] == pytest.approx(ZETA0, rel=0.05)
     assert p["frequency_hz"] == pytest.approx(F0 * math.sqrt(1 - ZETA0 ** 2), rel=1e-3)
     assert d.after.rms < 0.2 * d.before.rms
 
 
-@pytest.mark.parametrize("seed", [1, 2])
+@pytest.mark.parametrize("seed", [1, pytest.param(2, marks=pytest.mark.slow)])
 def test_linear_decay_does_not_get_a_backbone(seed):
     _, d = diagnose(*oscillator(seed=seed))
     assert "backbone" not in [e.name for e in d.effects], d.summary()
+
+
+def test_drag_decay_is_not_a_backbone():
+    """Quadratic drag: zeta grows with amplitude but the frequency does not move."""
+    _, d = diagnose(*oscillator(c_drag=0.003 * 3 * math.pi / 4))
+    names = [e.name for e in d.effects]
+    assert "backbone" not in names, d.summary()
 
 
 def test_friction_decay_is_not_a_backbone():
@@ -105,5 +110,5 @@ def test_real_lms_record_gets_the_backbone_not_friction():
     assert names[0] == "backbone" and "coulomb_friction" not in names, d.summary()
     p = d.after.params
     assert -0.02 < p["backbone_shift"] < -0.004          # softening, ~1 % at the start
-    assert p["backbone_damping"] > 0
+    assert p["backbone_damping"] > 0 and p["damping_ratio"] > 5e-4
     assert d.after.rms < 0.2 * d.before.rms

@@ -52,9 +52,9 @@ def _two_modes(fs=5000.0, dur=2.0, noise=0.05, seed=0):
 def test_spectral_peaks_strongest_first():
     from matcal.fit.band import spectral_peaks
     t, x = _two_modes()
-    (f1, a1), (f2, a2) = spectral_peaks(t, x, n=2)
-    assert f1 == pytest.approx(556.0, abs=1.0) and a1 == 1.0
-    assert f2 == pytest.approx(151.0, abs=1.0) and 0 < a2 < 1
+    (f1, a1), (f2, a2), (f3, a3) = spectral_peaks(t, x, n=3)
+    assert sorted([f1, f2]) == pytest.approx([151.0, 556.0], abs=1.0)
+    assert a1 == 1.0 and 0 < a3 <= a2 < 1 and a3 < 0.1    # the third is noise
 
 
 @pytest.mark.parametrize("band,inside", [((140.0, 160.0), True), ((540.0, 570.0), True),

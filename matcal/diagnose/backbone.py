@@ -16,16 +16,24 @@ sources matter for matcal's decays:
 The model extension, in the cycle-averaged single-mode decay of
 :mod:`matcal.diagnose.decayterms` (``x = c + A(t) cos(phase(t))``)::
 
-    zeta(A) = zeta_0 + zeta_1 (A / A_0)^p        -dA/dt = zeta(A) w A
-    f(A)    = f_0 (1 + kappa (A / A_0)^q)         dphase/dt = 2 pi f(A)
+    zeta(A) = zeta_0 + zeta_1 (A / A_0)^n        -dA/dt = zeta(A) w A
+    f(A)    = f_0 (1 + kappa (A / A_0)^n)         dphase/dt = 2 pi f(A)
 
 with ``A_0`` the fitted initial amplitude, ``zeta_0`` and ``f_0`` the fit's
 ``damping_ratio`` and ``frequency_hz`` (the small-amplitude, linear values:
 what the record reports as the amplitude-independent part),
 ``backbone_shift`` = ``kappa`` (relative frequency change at ``A_0``, the
-headline value: < 0 softening), ``backbone_shift_exponent`` = ``q``,
-``backbone_damping`` = ``zeta_1`` >= 0 (damping ratio added at ``A_0``) and
-``backbone_damping_exponent`` = ``p``; both exponents in [0.25, 3].
+headline value: < 0 softening), ``backbone_damping`` = ``zeta_1`` >= 0
+(damping ratio added at ``A_0``) and ``backbone_exponent`` = ``n`` in
+[0.25, 3]. One exponent for both: in a microslipping joint the stiffness
+lost and the energy dissipated come from the same slipped area, so both
+scale with the same power of the amplitude (Segalman's joint model:
+``1 + chi``); a Duffing spring with amplitude-independent damping is
+``n = 2``, ``zeta_1 = 0``. A record whose damping and frequency follow
+different powers is fitted with a compromise exponent. (Two free exponents
+were tried on the LMS record: the damping exponent then trades off against
+``zeta_0`` and drives it to zero -- a linear damping the record cannot
+determine; docs/closing-the-loop.md.)
 
 Signature (what separates it from its look-alikes): the measured backbone's
 frequency changes monotonically with amplitude and its damping ratio falls
@@ -47,8 +55,7 @@ import numpy as np
 __all__ = ["backbone", "backbone_start", "PARAMS", "MAX_SHIFT"]
 
 #: the effect's parameters, in registry order (headline first).
-PARAMS = ("backbone_shift", "backbone_shift_exponent", "backbone_damping",
-          "backbone_damping_exponent")
+PARAMS = ("backbone_shift", "backbone_damping", "backbone_exponent")
 #: largest |relative frequency change| over a decay that is still a weakly
 #: nonlinear backbone of one mode (the averaged single-mode model's premise).
 MAX_SHIFT = 0.1
@@ -61,21 +68,20 @@ def backbone(p: dict, w: float) -> dict:
     ----------
     p : dict
         The decay fit's parameters, with ``amplitude_mm`` (A_0, signal unit)
-        and the four ``backbone_*`` parameters (:data:`PARAMS`).
+        and the three ``backbone_*`` parameters (:data:`PARAMS`).
     w : float
         Linear angular frequency, rad/s.
     """
     a0 = max(float(p["amplitude_mm"]), 1e-300)
-    kappa, q = p["backbone_shift"], p["backbone_shift_exponent"]
-    z1, pe = p["backbone_damping"], p["backbone_damping_exponent"]
-    return {"rate": lambda A: z1 * w * A * (A / a0) ** pe,
-            "dfreq": lambda A: kappa * (A / a0) ** q}
+    kappa, z1, n = p["backbone_shift"], p["backbone_damping"], p["backbone_exponent"]
+    return {"rate": lambda A: z1 * w * A * (A / a0) ** n,
+            "dfreq": lambda A: kappa * (A / a0) ** n}
 
 
 def backbone_start(t_s: np.ndarray, x: np.ndarray, vals: dict) -> dict:
     """Start values from the signal's measured backbone (cycle-by-cycle f and zeta vs A).
 
-    Straight-line fits (exponents 1) of the backbone's frequency and damping
+    Straight-line fits (exponent 1) of the backbone's frequency and damping
     ratio against ``A / A_0`` give ``f_0``, ``kappa``, ``zeta_0`` and
     ``zeta_1``; ``vals`` holds the current start (``frequency_hz``,
     ``amplitude_mm``, ...). Returns the values to update, {} when the
@@ -96,5 +102,4 @@ def backbone_start(t_s: np.ndarray, x: np.ndarray, vals: dict) -> dict:
     z0 = max(float(z0), 1e-5)
     return {"frequency_hz": float(f0), "damping_ratio": z0,
             "backbone_shift": float(np.clip(df / f0, -0.25, 0.25)),
-            "backbone_shift_exponent": 1.0, "backbone_damping": z1,
-            "backbone_damping_exponent": 1.0}
+            "backbone_damping": z1, "backbone_exponent": 1.0}

@@ -352,7 +352,7 @@ def _refits(problem, current, chosen, cands, rnd, threshold, z_min, floor, trial
         m = _matters(problem, current, t, _floor(t, min_floor))
         tr = {"round": rnd + 1, "name": name, "delta_bic": float(dbic),
               "delta_bic_floor": float(dbic_floor), "z": _finite(ev["z"]),
-              "max_correlation": float(mc), "rms": t.rms, "value": _finite(ev["value"]),
+              "max_correlation": _finite(mc), "rms": t.rms, "value": _finite(ev["value"]),
               "range": [_finite(v) for v in ev["range"]], "in_range": bool(ev["in_range"]),
               "decisive": decisive, "matters": m["matters"], "accepted": False}
         trials.append(tr)

@@ -278,9 +278,8 @@ REGISTRY: dict[str, EffectDef] = {e.name: e for e in (
               "initial mode-2 amplitude / mode-1 amplitude", needs="resolved_above_2f1"),
     EffectDef("backbone", "decay",
               (ParamDef("backbone_shift", "1", 0.0, (-0.3, 0.3)),
-               ParamDef("backbone_shift_exponent", "1", 1.0, (0.25, 3.0)),
                ParamDef("backbone_damping", "1", 0.0, (0.0, 0.5)),
-               ParamDef("backbone_damping_exponent", "1", 1.0, (0.25, 3.0))),
+               ParamDef("backbone_exponent", "1", 1.0, (0.25, 3.0))),
               "1", lambda s: (-MAX_BACKBONE_SHIFT, MAX_BACKBONE_SHIFT),
               "the frequency changes smoothly with amplitude and the damping ratio falls as the "
               "amplitude falls (opposite to Coulomb friction)",

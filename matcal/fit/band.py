@@ -1,5 +1,10 @@
 """Isolating one mode of a decay trace: spectral peak, zero-phase band-pass, its gain.
 
+Also the checks around a band: is there a mode in it (:func:`peak_inside`,
+:func:`no_mode_message` naming the spectrum's strongest peaks), how large is
+the in-band noise (:func:`side_band_rms`) and where the isolated mode sinks
+into it (:func:`above_noise`).
+
 Used by :mod:`matcal.fit.trace`. The band-pass is a Butterworth filter in
 second-order sections run forward and backward (``sosfiltfilt``): zero phase,
 the section's magnitude squared, free of the round-off a transfer-function
@@ -7,16 +12,23 @@ the section's magnitude squared, free of the round-off a transfer-function
 """
 from __future__ import annotations
 
+import logging
+
 import numpy as np
 
 from ..errors import InputError
 
 #: a mode's spectral peak stands at least this many times above the spectrum's median.
 PEAK_OVER_FLOOR = 5.0
+#: extrema of the isolated mode count while their running median exceeds this
+#: many times the in-band noise (RMS beside the band): later ones are noise.
+NOISE_FACTOR = 5.0
+
+_log = logging.getLogger(__name__)
 
 __all__ = ["dominant_frequency", "bandpass", "band_gain", "uniform", "check_band",
            "side_band_rms", "spectral_peaks", "peak_inside",
-           "decay_window", "PEAK_OVER_FLOOR"]
+           "no_mode_message", "tail_indices", "above_noise", "PEAK_OVER_FLOOR", "NOISE_FACTOR"]
 
 
 def uniform(t: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
@@ -86,18 +98,6 @@ def check_band(band, fs: float) -> tuple[float, float]:
     return lo, hi
 
 
-def decay_window(n: int, taper: float = 0.1) -> np.ndarray:
-    """(n,) window for the spectrum of a free decay: flat, the last ``taper`` share cosine-tapered.
-
-    A Hann window would weight the record's start -- where a decay is
-    strongest, and a fast-decaying mode lives only there -- down to zero.
-    """
-    w = np.ones(n)
-    m = max(1, int(taper * n))
-    w[n - m:] = 0.5 * (1 + np.cos(np.pi * np.arange(1, m + 1) / m))
-    return w
-
-
 def side_band_rms(x: np.ndarray, fs_hz: float, band_hz: tuple[float, float],
                   sel: np.ndarray | slice = slice(None)) -> float | None:
     """RMS of ``x`` band-passed in the bands of equal width beside ``band_hz``.
@@ -121,7 +121,7 @@ def spectral_peaks(t_s: np.ndarray, x: np.ndarray, n: int = 3,
                    fmin_hz: float | None = None) -> list[tuple[float, float]]:
     """The ``n`` strongest spectral peaks: [(frequency Hz, relative amplitude 0-1), ...].
 
-    Amplitude spectrum (:func:`decay_window`) above ``fmin_hz`` (default 2 / duration,
+    Hann-windowed amplitude spectrum above ``fmin_hz`` (default 2 / duration,
     as :func:`dominant_frequency`); peaks at least 0.25 % of the Nyquist
     frequency apart, strongest first, amplitude relative to the strongest.
     """
@@ -129,7 +129,7 @@ def spectral_peaks(t_s: np.ndarray, x: np.ndarray, n: int = 3,
 
     t, y, fs = uniform(np.asarray(t_s, float), np.asarray(x, float))
     y = y - np.mean(y)
-    spec = np.abs(np.fft.rfft(y * decay_window(y.size)))
+    spec = np.abs(np.fft.rfft(y * np.hanning(y.size)))
     f = np.fft.rfftfreq(y.size, 1.0 / fs)
     fmin = 2.0 / (t[-1] - t[0]) if fmin_hz is None else fmin_hz
     spec[f < fmin] = 0.0
@@ -143,10 +143,11 @@ def spectral_peaks(t_s: np.ndarray, x: np.ndarray, n: int = 3,
 def peak_inside(t_s: np.ndarray, x: np.ndarray, band_hz: tuple[float, float]) -> bool:
     """Whether the spectrum of ``x`` has a peak inside ``band_hz`` (a mode to isolate).
 
-    :func:`decay_window`, 4x zero padding. True when the largest amplitude between
+    Hann window, 4x zero padding. True when the largest amplitude between
     ``lo`` and ``hi`` is an interior local maximum at least 10 % above the
     spectrum at both band edges and :data:`PEAK_OVER_FLOOR` times above the
-    spectrum's median (its noise floor). A band holding only the sloping
+    spectrum's median from ``lo - w`` to ``hi + w`` (``w = hi - lo``; the
+    local floor: noise, or the tails of strong modes elsewhere). A band holding only the sloping
     flank of a mode outside it has its maximum at an edge; one holding only
     noise has no maximum far above the floor (the largest of a few hundred
     noise bins is ~4 times their median).
@@ -154,7 +155,7 @@ def peak_inside(t_s: np.ndarray, x: np.ndarray, band_hz: tuple[float, float]) ->
     t, y, fs = uniform(np.asarray(t_s, float), np.asarray(x, float))
     y = y - np.mean(y)
     n = 4 * y.size
-    spec = np.abs(np.fft.rfft(y * decay_window(y.size), n))
+    spec = np.abs(np.fft.rfft(y * np.hanning(y.size), n))
     f = np.fft.rfftfreq(n, 1.0 / fs)
     lo, hi = band_hz
     sel = np.flatnonzero((f >= lo) & (f <= hi))
@@ -162,6 +163,46 @@ def peak_inside(t_s: np.ndarray, x: np.ndarray, band_hz: tuple[float, float]) ->
         return bool(sel.size and spec[sel].max() > 0)
     s = spec[sel]
     k = int(np.argmax(s))
-    floor = float(np.median(spec[f >= 2.0 / (t[-1] - t[0])]))
+    w = hi - lo
+    near = (f >= max(lo - w, 2.0 / (t[-1] - t[0]))) & (f <= hi + w)
+    floor = float(np.median(spec[near]))
     return bool(0 < k < s.size - 1 and s[k] > 1.1 * max(s[0], s[-1])
                 and s[k] > PEAK_OVER_FLOOR * floor)
+
+
+def no_mode_message(t, x, band, why: str) -> str:
+    """One line: no mode in ``band``, and where the spectrum's strongest peaks are."""
+    peaks = spectral_peaks(t, x, n=3)
+    where = ", ".join(f"{f:.4g} Hz" for f, _ in peaks) or "none found"
+    return (f"no mode in the band {band[0]:.4g}:{band[1]:.4g} Hz ({why}); the spectrum's "
+            f"strongest peaks are at {where}")
+
+
+def tail_indices(keep: np.ndarray) -> np.ndarray:
+    """Sample indices of the last quarter of the analysed window ``keep`` (bool mask)."""
+    idx = np.flatnonzero(keep)
+    return idx[3 * idx.size // 4:]
+
+
+def above_noise(tp, vp, x, fs, band, tail: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Extrema before the isolated mode sinks into the in-band noise.
+
+    Noise: :func:`side_band_rms` of ``x`` over the samples ``tail`` (the
+    last quarter of the analysed window, where a decay recorded to its end
+    is smallest). The extrema end at the first whose running median of five
+    |extrema| falls below :data:`NOISE_FACTOR` times it.
+    """
+    if tp.size < 5:
+        return tp, vp
+    sigma = side_band_rms(x, fs, band, sel=tail)
+    if sigma is None or not sigma > 0:
+        return tp, vp
+    from scipy.ndimage import median_filter
+    med = median_filter(np.abs(vp), size=5, mode="nearest")
+    low = np.flatnonzero(med < NOISE_FACTOR * sigma)
+    if low.size == 0:
+        return tp, vp
+    n = int(low[0])
+    _log.info("backbone: %d of %d extrema below %g x the in-band noise (%.3g) dropped",
+              tp.size - n, tp.size, NOISE_FACTOR, sigma)
+    return tp[:n], vp[:n]

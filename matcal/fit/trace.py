@@ -45,7 +45,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
-from .band import band_gain, bandpass, dominant_frequency, peak_inside, side_band_rms, spectral_peaks
+from .band import above_noise as _above_noise
+from .band import band_gain, bandpass, dominant_frequency, peak_inside
+from .band import no_mode_message as _no_mode
+from .band import tail_indices as _tail
 from .band import check_band as _check_band
 from .band import uniform as _uniform
 from .result import FitResult, Parameter, least_squares_fit
@@ -62,9 +65,6 @@ log = logging.getLogger(__name__)
 DEFAULT_BAND_FRACTION = 0.4
 #: warn when the band-pass gain at a backbone frequency falls below this.
 BAND_GAIN_WARN = 0.95
-#: extrema of the isolated mode count while their running median exceeds this
-#: many times the in-band noise (RMS beside the band): later ones are noise.
-NOISE_FACTOR = 5.0
 
 
 # ------------------------------------------------------------------ results
@@ -456,14 +456,6 @@ def _analyse(t, xv, fs, band, given, kind, unit, half_window) -> DecayAnalysis:
     return _band_edge_check(an, fs, (lo, hi)) if filtered else an
 
 
-def _no_mode(t, x, band, why: str) -> str:
-    """One line: no mode in ``band``, and where the spectrum's strongest peaks are."""
-    peaks = spectral_peaks(t, x, n=3)
-    where = ", ".join(f"{f:.4g} Hz" for f, _ in peaks) or "none found"
-    return (f"no mode in the band {band[0]:.4g}:{band[1]:.4g} Hz ({why}); the spectrum's "
-            f"strongest peaks are at {where}")
-
-
 def _check_fit_in_band(fit: FitResult, t, x, band) -> None:
     """The band-passed fit must be a mode of the band: frequency inside, bandwidth narrower.
 
@@ -478,36 +470,6 @@ def _check_fit_in_band(fit: FitResult, t, x, band) -> None:
     if not (2.0 * abs(z) * f < hi - lo):
         raise InputError(_no_mode(t, x, band, f"the fitted damping ratio {z:.3g} is as wide "
                                               "as the band: the filter's own ringing"))
-
-
-def _tail(keep: np.ndarray) -> np.ndarray:
-    """Sample indices of the last quarter of the analysed window ``keep`` (bool mask)."""
-    idx = np.flatnonzero(keep)
-    return idx[3 * idx.size // 4:]
-
-
-def _above_noise(tp, vp, x, fs, band, tail: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Extrema before the isolated mode sinks into the in-band noise.
-
-    Noise: :func:`band.side_band_rms` of ``x`` over the samples ``tail`` (the
-    last quarter of the analysed window, where a decay recorded to its end
-    is smallest). The extrema end at the first whose running median of five
-    |extrema| falls below :data:`NOISE_FACTOR` times it.
-    """
-    if tp.size < 5:
-        return tp, vp
-    sigma = side_band_rms(x, fs, band, sel=tail)
-    if sigma is None or not sigma > 0:
-        return tp, vp
-    from scipy.ndimage import median_filter
-    med = median_filter(np.abs(vp), size=5, mode="nearest")
-    low = np.flatnonzero(med < NOISE_FACTOR * sigma)
-    if low.size == 0:
-        return tp, vp
-    n = int(low[0])
-    log.info("backbone: %d of %d extrema below %g x the in-band noise (%.3g) dropped",
-             tp.size - n, tp.size, NOISE_FACTOR, sigma)
-    return tp[:n], vp[:n]
 
 
 def _warn(fit: FitResult, msg: str) -> FitResult:
