@@ -24,6 +24,7 @@ log = logging.getLogger(__name__)
 
 TRACE_SUFFIXES = (".csv", ".txt", ".parquet", ".pq")
 
+
 def _amplitude_effects() -> tuple:
     from ..diagnose.registry import REGISTRY
     return tuple(n for n, e in REGISTRY.items() if e.needs == "amplitude_change")
