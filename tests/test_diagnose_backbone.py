@@ -112,3 +112,30 @@ def test_real_lms_record_gets_the_backbone_not_friction():
     assert -0.02 < p["backbone_shift"] < -0.004          # softening, ~1 % at the start
     assert p["backbone_damping"] > 0 and p["damping_ratio"] > 5e-4
     assert d.after.rms < 0.2 * d.before.rms
+
+
+@pytest.mark.parametrize("z1,n,kappa,zeta", [(0.003, 0.9, -0.01, 0.0014), (0.0, 2.0, -0.02, 0.002),
+                                             (0.004, 0.5, 0.01, 0.0)])
+def test_closed_form_is_the_integrated_model(z1, n, kappa, zeta):
+    from matcal.diagnose.decayterms import decay_signal
+    t = np.linspace(0.0, 3.0, 3000)
+    p = {"offset_mm": 0.0, "amplitude_mm": 2.0, "phase_rad": 0.3, "frequency_hz": 20.0,
+         "damping_ratio": zeta, "backbone_shift": kappa, "backbone_damping": z1,
+         "backbone_exponent": n}
+    w = 2 * math.pi * 20.0 / math.sqrt(1 - zeta ** 2)
+    h = backbone(p, w)
+    closed = decay_signal(t, p, [h])
+    integrated = decay_signal(t, p, [{k: v for k, v in h.items() if k != "closed"}])
+    np.testing.assert_allclose(closed, integrated, atol=2e-6 * 2.0)
+
+
+def test_friction_swing_ends_at_zero_amplitude():
+    """With dry friction the integrated envelope stops at A = 0 (and stays there)."""
+    from matcal.diagnose.decayterms import decay_signal
+    t = np.linspace(0.0, 4.0, 800)
+    p = {"offset_mm": 0.0, "amplitude_mm": 1.0, "phase_rad": 0.0, "frequency_hz": 5.0,
+         "damping_ratio": 0.001, "backbone_shift": -0.01, "backbone_damping": 0.001,
+         "backbone_exponent": 1.0}
+    w = 2 * math.pi * 5.0
+    y = decay_signal(t, p, [backbone(p, w), {"fric_f": 0.5}])
+    assert np.all(np.isfinite(y)) and np.all(y[t > 2.5] == 0.0)

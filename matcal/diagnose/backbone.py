@@ -41,7 +41,9 @@ as the amplitude falls. Coulomb friction has the opposite damping trend
 (its equivalent ``zeta = 2 mu / (pi w^2 A)`` rises as ``A`` falls) and no
 frequency change; air drag has ``p = 1`` and no frequency change.
 
-:func:`backbone` is the registry's model hook; :func:`backbone_start` the
+:func:`backbone` is the registry's model hook (its ``"closed"`` entry, the
+closed form :func:`envelope_phase`, is used when no other effect adds a rate
+term; with drag or friction the model integrates); :func:`backbone_start` the
 start values from the measured backbone, so the refit starts in the basin
 of the frequency sweep (a sweep of several cycles of phase over the record
 is far outside the plain fit's basin).
@@ -52,7 +54,7 @@ import math
 
 import numpy as np
 
-__all__ = ["backbone", "backbone_start", "PARAMS", "MAX_SHIFT"]
+__all__ = ["backbone", "backbone_start", "envelope_phase", "PARAMS", "MAX_SHIFT"]
 
 #: the effect's parameters, in registry order (headline first).
 PARAMS = ("backbone_shift", "backbone_damping", "backbone_exponent")
@@ -75,7 +77,32 @@ def backbone(p: dict, w: float) -> dict:
     a0 = max(float(p["amplitude_mm"]), 1e-300)
     kappa, z1, n = p["backbone_shift"], p["backbone_damping"], p["backbone_exponent"]
     return {"rate": lambda A: z1 * w * A * (A / a0) ** n,
-            "dfreq": lambda A: kappa * (A / a0) ** n}
+            "dfreq": lambda A: kappa * (A / a0) ** n,
+            "closed": lambda t, amp0, a, wd: envelope_phase(t, amp0, a, z1 * w, n, kappa, wd,
+                                                            a0)}
+
+
+def envelope_phase(t, amp0: float, a: float, g: float, n: float, kappa: float, wd: float,
+                   a_ref: float) -> tuple[np.ndarray, np.ndarray]:
+    """Closed-form envelope and phase of the backbone alone (no other rate terms).
+
+    ``dA/dt = -a A - g A (A/a_ref)^n`` (a Bernoulli equation) and
+    ``dphase/dt = wd (1 + kappa (A/a_ref)^n)`` from ``A(0) = amp0``, phase 0::
+
+        u = (A/a_ref)^n = (amp0/a_ref)^n e^{-n a t} / (1 + g' E),  E = (1 - e^{-n a t}) / a
+        phase = wd t + wd kappa (amp0/a_ref)^n ln(1 + g' E) / (n g')
+
+    with ``g' = g (amp0/a_ref)^n`` (limits ``a -> 0``: ``E = n t``; ``g' -> 0``:
+    ``ln(1 + g' E)/g' = E``). ``t`` (m,) s from the start; returns (A, phase) (m,).
+    """
+    t = np.asarray(t, float)
+    u0 = (amp0 / a_ref) ** n if a_ref > 0 else 1.0
+    gp = g * u0
+    E = -np.expm1(-n * a * t) / a if a * max(float(t.max(initial=0.0)), 1e-300) > 1e-12 else n * t
+    gE = gp * E
+    A = amp0 * np.exp(-a * t) * np.exp(-np.log1p(gE) / n)
+    L = np.log1p(gE) / (n * gp) if gp > 1e-300 else E / n
+    return A, wd * t + wd * kappa * u0 * L
 
 
 def backbone_start(t_s: np.ndarray, x: np.ndarray, vals: dict) -> dict:

@@ -13,7 +13,9 @@ averaged over a cycle:
 - ``second_mode``: ``{"add": f(t, A0)}``, a second damped sinusoid;
 - a hook may also return ``"rate"`` (callable ``A -> extra -dA/dt``) and
   ``"dfreq"`` (callable ``A -> relative change of the frequency``): the
-  model then integrates ``A`` and the phase numerically.
+  model then integrates ``A`` and the phase numerically (up to ``A = 0``),
+  unless the hook also gives ``"closed"`` (callable ``(t, A0, a, w_d) ->
+  (A, phase)``, its exact solution) and no other effect adds a rate term.
 
 :func:`decay_signal` composes the contributions; :func:`decay_envelope`
 has the closed forms of the drag/friction envelopes.
@@ -86,7 +88,10 @@ def decay_signal(t, p: dict, parts) -> np.ndarray:
     rates = [c["rate"] for c in parts if "rate" in c]
     dfreq = [c["dfreq"] for c in parts if "dfreq" in c]
     a0 = p["amplitude_mm"]
-    if rates or dfreq:
+    closed = [c["closed"] for c in parts if "closed" in c]
+    if len(closed) == 1 and len(rates) <= 1 and len(dfreq) <= 1 and b == 0.0 and f == 0.0:
+        A, phase = closed[0](t, a0, z * w, 2 * math.pi * fd)   # the hook's own closed form
+    elif rates or dfreq:
         A, phase = _integrate(t, a0, z * w, b, f, rates, dfreq, 2 * math.pi * fd)
     else:
         A, phase = decay_envelope(t, a0, z * w, b, f), 2 * math.pi * fd * t
@@ -104,8 +109,14 @@ def _integrate(t, a0, a, b, f, rates, dfreq, wd):
         A = max(y[0], 0.0)
         dA = -a * A - b * A * A - f - sum(r(A) for r in rates)
         return [dA if A > 0 else 0.0, wd * (1.0 + sum(d(A) for d in dfreq))]
+    def stop(_t, y):                     # friction brings A to 0: the swing ends there
+        return y[0]
+    stop.terminal, stop.direction = True, -1
     sol = solve_ivp(rhs, (float(t[0]), float(t[-1])), [a0, 0.0], t_eval=t, rtol=1e-8,
-                    atol=1e-10, method="LSODA")
+                    atol=1e-10, method="LSODA", events=stop)
     if not sol.success:
         return np.full_like(t, np.nan), np.zeros_like(t)
-    return np.maximum(sol.y[0], 0.0), sol.y[1]
+    m = sol.t.size
+    A, phase = np.zeros_like(t), np.full_like(t, sol.y[1][-1] if m else 0.0)
+    A[:m], phase[:m] = np.maximum(sol.y[0], 0.0), sol.y[1]
+    return A, phase

@@ -334,7 +334,8 @@ def _refits(problem, current, chosen, cands, rnd, threshold, z_min, floor, trial
     ranked.sort()
     out = []
     for pred, name in ranked:
-        if pred >= threshold or len(out) >= MAX_REFITS:   # the score test: not worth a refit
+        capped = len(out) >= MAX_REFITS and hasattr(problem, "screen")   # unranked: refit all
+        if pred >= threshold or capped:       # the score test: not worth a refit
             trials.append({"round": rnd + 1, "name": name, "delta_bic": float(pred),
                            "screened": True, "accepted": False})
             continue
