@@ -14,12 +14,17 @@ Adding an effect is one entry in :data:`REGISTRY` plus its model hook in
 its own module (the hook is named by ``"module:function"`` and imported
 when first used, so the registry imports nothing heavy):
 
-- a **decay** hook ``hook(p, omega_rad_s, units) -> dict`` returns its
+- a **decay** hook ``hook(p, omega_rad_s) -> dict`` returns its
   contributions to the single-mode model ``x = c + A(t) cos(phase(t)) + ...``
   (see :mod:`matcal.diagnose.decayterms`): ``"drag_b"`` (coefficient of A²
   in ``-dA/dt``), ``"fric_f"`` (constant in ``-dA/dt``), ``"rate"`` (callable
   ``A -> extra -dA/dt``), ``"dfreq"`` (callable ``A -> relative frequency
   change``) and ``"add"`` (callable ``(t, amplitude) -> extra signal``);
+  ``p`` holds every fitted parameter by name (the registry's ``ParamDef``
+  names), ``omega_rad_s`` the undamped angular frequency of the mode; a new
+  decay effect also sets ``needs`` (e.g. ``"amplitude_change"``) so that the
+  loop tries it only where the data can show it, and it joins
+  :data:`DECAY_CANDIDATES` by being in the table;
 - a **sag** hook names how the parameter enters
   :meth:`matcal.fit.modulus.SagProblem.model_curves` (``scale``,
   ``root_rotation``, ``rigid_rotation``, ``stress_free_curvature``,
