@@ -76,8 +76,8 @@ def calibration_figures(record: dict) -> dict:
     Columns: ``E``, ``E_stderr``, ``E_ci95_lo``, ``E_ci95_hi`` (likewise alpha, beta,
     tau, G_1, tau_1), ``period_s``, ``damping_ratio``, ``residual_rms_mm``,
     ``effects`` (the diagnosis' named effects, ``;``-separated), ``effect_<name>``
-    (each effect's value in its record unit), ``unexplained_structure``, and the
-    specimen's fields (SPECIMEN_COLUMNS).
+    (each effect's value in its record unit), ``unexplained_structure``, the
+    specimen's fields (SPECIMEN_COLUMNS) and ``free_length_mm`` (length - clamp).
     """
     from ..record import record_parameters
 
@@ -109,6 +109,8 @@ def calibration_figures(record: dict) -> dict:
             v = v.get(k) if isinstance(v, dict) else None
         if v is not None:
             row[col] = v
+    if "length_mm" in row and "clamp_mm" in row:
+        row["free_length_mm"] = row["length_mm"] - row["clamp_mm"]
     return row
 
 
