@@ -74,25 +74,35 @@ def calibration_figures(record: dict) -> dict:
     """Key figures of a calibration record: parameters with stderr/ci95, period, zeta, effects.
 
     Columns: ``E``, ``E_stderr``, ``E_ci95_lo``, ``E_ci95_hi`` (likewise alpha, beta,
-    tau, G_1, tau_1), ``period_s``, ``damping_ratio``, ``residual_rms_mm``,
+    tau, G_1, tau_1; parameters held fixed, e.g. a damping record's input E, are listed
+    in ``held_fixed`` instead), ``period_s``, ``damping_ratio`` (+ stderr, ci95),
+    ``residual_rms_mm``,
     ``effects`` (the diagnosis' named effects, ``;``-separated), ``effect_<name>``
     (each effect's value in its record unit), ``unexplained_structure``, the
     specimen's fields (SPECIMEN_COLUMNS) and ``free_length_mm`` (length - clamp).
     """
     from ..record import record_parameters
 
+    from ..fit.result import ci95_interval
+
     row: dict = {}
     q = record_parameters(record)
+    held = [n for n in TABLE_PARAMETERS if n in q and q[n].fixed]
     for name in TABLE_PARAMETERS:
-        if name in q and not (record.get("test") == "decay" and name == "E"):
+        if name in q and name not in held:       # a held input is not a result of this task
             p = q[name]
             row[name] = p.value
             row[f"{name}_stderr"] = p.stderr
             row[f"{name}_ci95_lo"], row[f"{name}_ci95_hi"] = p.ci95 if p.ci95 else (None, None)
+    if held:
+        row["held_fixed"] = ";".join(f"{n}={q[n].value:g}" for n in held)
     meas = record.get("measurement") or {}
     for k in ("period_s", "damping_ratio", "damping_ratio_stderr"):
         if meas.get(k) is not None:
             row[k] = meas[k]
+    if meas.get("damping_ratio") is not None and meas.get("damping_ratio_stderr") is not None:
+        row["damping_ratio_ci95_lo"], row["damping_ratio_ci95_hi"] = ci95_interval(
+            meas["damping_ratio"], meas["damping_ratio_stderr"])
     fit = record.get("fit") or {}
     row["residual_rms_mm"] = fit.get("residual_rms_mm")
     diag = record.get("diagnosis") or {}
