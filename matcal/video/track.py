@@ -87,6 +87,9 @@ class TipTracker:
         self.reach = float(reach_w)
         #: station spacing along the strip, in strip widths
         self.station_step = 1.0
+        #: smallest accepted quality (stations found x contrast relative to the
+        #: first frame; motion blur over twice the strip width still gives ~0.3)
+        self.min_quality = 0.15
         #: largest tip move along the strip between frames, px (larger: rejected)
         self.max_along_px = 0.5 * self.w
         #: translucent: first-frame clamp-to-tip distance, px (an inextensible
@@ -254,6 +257,9 @@ class TipTracker:
         if np.hypot(*(r[0] - pred)) > 0.2 * self.w:   # prediction was off: re-centre once
             r = self._locate(image, r[0], r[1]) or r
         tip, t, q = r
+        if q < self.min_quality:              # a faint look-alike (an occluder's edge)
+            s.vel = np.zeros(2)
+            return np.full(2, np.nan), 0.0, self._stations_at(image)
         if self.look != "opaque":
             return self._accept_translucent(image, tip, t, q, pred)
         if abs((tip - s.tip) @ s.t) > self.max_along_px:
