@@ -4,8 +4,9 @@
 screws, bare aluminium, white 3D print):
 
 1. The block is where the paper's grid is hidden
-   (:func:`matcal.video.cover.paper_view`, grid visibility below 0.4): an
-   opening wider than the strip removes the strip; of the large hidden
+   (:func:`matcal.video.cover.paper_view`, grid visibility below 0.4): a
+   closing bridges its split line and screws, an opening wider than the
+   strip removes the strip; of the large hidden
    regions (at least half the largest) the one farthest towards the clamp
    side is the block (:func:`clamp_region`).
 2. Its boundary towards the strip gives coarse face points, one per pixel
@@ -48,10 +49,18 @@ class Clamp:
     mask: np.ndarray = None   # (h, w) bool, the block (strip removed)
 
 
-def clamp_region(visibility, side: str, strip_px: float, min_area_px: float) -> np.ndarray:
-    """The block: a large grid-hidden region towards the clamp side, strip opened away, (h, w) bool."""
+def clamp_region(visibility, side: str, strip_px: float, min_area_px: float,
+                 close_px: int = 0) -> np.ndarray:
+    """The block: a large grid-hidden region towards the clamp side, strip opened away, (h, w) bool.
+
+    A closing over ``close_px`` first bridges what the visibility window sees
+    as line-like inside the block (its split line, screw rims).
+    """
     import cv2
     hidden = (visibility < 0.4).astype(np.uint8)
+    if close_px > 1:
+        c = int(close_px) | 1
+        hidden = cv2.morphologyEx(hidden, cv2.MORPH_CLOSE, cv2.getStructuringElement(cv2.MORPH_RECT, (c, c)))
     k = int(max(2.2 * strip_px, 5)) | 1
     hidden = cv2.morphologyEx(hidden, cv2.MORPH_OPEN, cv2.getStructuringElement(cv2.MORPH_RECT, (k, k)))
     n, lab, stats, cent = cv2.connectedComponentsWithStats(hidden)
@@ -93,7 +102,8 @@ def find_clamp(image, view, side: str, strip_px: float, pitch_px: float,
     min_area_px : float
         Smallest accepted block area, px^2.
     """
-    blk = clamp_region(view.visibility, side, strip_px, min_area_px)
+    blk = clamp_region(view.visibility, side, strip_px, min_area_px,
+                       close_px=int(view.window_px + 2 * pitch_px))
     G = grey_darkness(image, view.paper_bgr, view.ink_dir)
     normal = SIDE_NORMAL[side]
     coarse = _boundary(blk, normal)
@@ -128,8 +138,8 @@ def _boundary(blk, normal):
 def _refine_face(G, view, coarse, normal, R, line_px: float = 1.5):
     """Strongest step of G along the normal within ``R`` px of each coarse point, (m, 2) px.
 
-    Samples within ``line_px`` of a predicted grid line are replaced by the
-    profile interpolated across them (a line next to a pale block's face
+    Samples within ``line_px`` of a predicted minor grid line are replaced
+    by the profile interpolated across them (a line next to a pale block's face
     would otherwise be its strongest step).
     """
     from .march import sample_image
@@ -140,7 +150,7 @@ def _refine_face(G, view, coarse, normal, R, line_px: float = 1.5):
     along = np.arange(-1.0, 1.5, 1.0)
     pts = coarse[:, None, None, :] + o[None, None, :, None] * normal + along[None, :, None, None] * t
     prof = np.nanmean(sample_image(G, pts), axis=1)                     # (m, n_o)
-    near_line = sample_image(view.line_dist, pts[:, 1]) < line_px
+    near_line = sample_image(view.line_dist.min(axis=0), pts[:, 1]) < line_px
     prof = _bridge(prof, near_line)
     far = coarse[:, None, :] + np.array([R + 2.0, R + 4.0])[None, :, None] * normal
     far_vis = sample_image(view.visibility, far).min(axis=1)

@@ -29,8 +29,11 @@ class PaperView:
     ----------
     visibility : (h, w) float32
         Local grid-line contrast over its frame median (1: open paper, 0: hidden).
-    line_dist : (h, w) float32
-        Distance to the nearest predicted minor grid line, px.
+    line_dist : (2, h, w) float32
+        Distance to the nearest predicted minor grid line u = const
+        (``[0]``, roughly vertical) and v = const (``[1]``), px.
+    major_dist : (2, h, w) float32
+        The same for the major lines.
     paper_bgr : (3,) float
         Paper colour between the lines (median over open paper), BGR.
     ink_dir : (3,) float
@@ -41,21 +44,26 @@ class PaperView:
 
     visibility: np.ndarray
     line_dist: np.ndarray
+    major_dist: np.ndarray
     paper_bgr: np.ndarray
     ink_dir: np.ndarray
     window_px: int
 
 
-def line_distance_px(camera, shape, pitch_mm: float | None = None) -> np.ndarray:
-    """Distance of every pixel to the nearest predicted grid line of pitch
-    ``pitch_mm`` (default the camera's minor pitch), (h, w) float32, px."""
+def line_distance_px(camera, shape, pitches_mm=(None,)) -> list:
+    """Distance of every pixel to the nearest predicted grid line, per pitch in
+    ``pitches_mm`` (None: the camera's minor pitch): a list of (2, h, w)
+    float32 arrays, px, to the lines u = const (``[0]``) and v = const (``[1]``)."""
     h, w = shape
     yy, xx = np.mgrid[0:h, 0:w]
     uv = camera.px_to_mm(np.column_stack([xx.ravel(), yy.ravel()]).astype(float))
-    p = camera.pitch_mm if pitch_mm is None else pitch_mm
-    f = uv / p
-    d_mm = np.min(np.abs(f - np.round(f)), axis=1) * p
-    return (d_mm / camera.mm_per_px).reshape(h, w).astype(np.float32)
+    out = []
+    for p in pitches_mm:
+        p = camera.pitch_mm if p is None else p
+        f = uv / p
+        d = np.abs(f - np.round(f)) * p / camera.mm_per_px
+        out.append(d.T.reshape(2, h, w).astype(np.float32))
+    return out
 
 
 def paper_view(image, camera, major_every: int = 10) -> PaperView:
@@ -76,8 +84,9 @@ def paper_view(image, camera, major_every: int = 10) -> PaperView:
     pitch_px = camera.pitch_mm / camera.mm_per_px
     minor = pitch_px >= 4.5
     p_mm = camera.pitch_mm * (1 if minor else major_every)
-    minor_dist = line_distance_px(camera, img.shape[:2])
-    dist = minor_dist if minor else line_distance_px(camera, img.shape[:2], p_mm)
+    minor_dist, major_dist = line_distance_px(camera, img.shape[:2],
+                                              (None, camera.pitch_mm * major_every))
+    dist = (minor_dist if minor else major_dist).min(axis=0)
     p_px = p_mm / camera.mm_per_px
     on = dist < 0.5
     off = dist > max(1.5, 0.3 * p_px)
@@ -103,4 +112,4 @@ def paper_view(image, camera, major_every: int = 10) -> PaperView:
         else np.ones(3)
     nrm = float(np.linalg.norm(ink))
     ink = ink / nrm if nrm > 0 else np.ones(3) / np.sqrt(3.0)
-    return PaperView(visibility=vis, line_dist=minor_dist, paper_bgr=paper, ink_dir=ink, window_px=k)
+    return PaperView(visibility=vis, line_dist=minor_dist, major_dist=major_dist, paper_bgr=paper, ink_dir=ink, window_px=k)
