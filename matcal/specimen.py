@@ -213,6 +213,25 @@ class Specimen:
         return spec
 
 
+def read_toml(path: Path, what: str) -> dict:
+    """The parsed TOML file ``path``; ``what`` names it in the one-line errors.
+
+    Raises
+    ------
+    InputError
+        Missing or unreadable file, or a TOML syntax error (the message names the file).
+    """
+    if not path.is_file():
+        raise InputError(f"{what} not found: {path}")
+    try:
+        with open(path, "rb") as fh:
+            return tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{path}: not valid TOML ({exc})") from None
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read ({exc.strerror})") from None
+
+
 def load_specimen(path: str | Path) -> Specimen:
     """Read and validate a specimen TOML file.
 
@@ -223,15 +242,7 @@ def load_specimen(path: str | Path) -> Specimen:
         the message names the file and the key.
     """
     p = Path(path)
-    if not p.is_file():
-        raise InputError(f"specimen file not found: {p}")
-    try:
-        with open(p, "rb") as fh:
-            data = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{p}: not valid TOML ({exc})") from None
-    except OSError as exc:
-        raise InputError(f"{p}: cannot read ({exc.strerror})") from None
+    data = read_toml(p, "specimen file")
     try:
         return Specimen.from_dict(data, source=str(p))
     except InputError as exc:

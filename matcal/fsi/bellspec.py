@@ -40,12 +40,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
-try:  # Python >= 3.11
-    import tomllib
-except ModuleNotFoundError:  # pragma: no cover
-    import tomli as tomllib
-
 from ..errors import InputError
+from ..specimen import read_toml
 
 __all__ = ["BellSpecimen", "load_bell_specimen", "default_bell_specimen", "homogenised_solids",
            "effective_density"]
@@ -180,15 +176,7 @@ def load_bell_specimen(path) -> BellSpecimen:
         the message names the file and the key.
     """
     p = Path(path)
-    if not p.is_file():
-        raise InputError(f"bell file not found: {p}")
-    try:
-        with open(p, "rb") as fh:
-            data = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{p}: not valid TOML ({exc})") from None
-    except OSError as exc:
-        raise InputError(f"{p}: cannot read ({exc.strerror})") from None
+    data = read_toml(p, "bell file")
     try:
         return bell_from_dict(data, p.parent, str(p))
     except InputError as exc:

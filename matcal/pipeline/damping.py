@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from .progress import say
 
 __all__ = ["DampingResult", "calibrate_damping", "load_specimens", "modulus_input",
            "TRACE_SUFFIXES", "AMPLITUDE_EFFECTS"]
@@ -55,10 +56,7 @@ class DampingResult:
 
 
 def _say(progress, msg: str) -> None:
-    if progress is not None:
-        progress(msg)
-    else:
-        log.info(msg)
+    say(progress, msg, log)
 
 
 def load_specimens(specimens, n_media: int) -> list:

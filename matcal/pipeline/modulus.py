@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from .progress import say
 
 __all__ = ["ModulusResult", "calibrate_modulus", "fit_media", "RESOLUTION_PX", "END_PX"]
 
@@ -49,10 +50,7 @@ class ModulusResult:
 
 
 def _say(progress, msg: str) -> None:
-    if progress is not None:
-        progress(msg)
-    else:
-        log.info(msg)
+    say(progress, msg, log)
 
 
 def _measure(media: str, spec, n_frames: int, times: dict, progress=None):
