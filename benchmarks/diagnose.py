@@ -5,6 +5,7 @@
     python benchmarks/diagnose.py --cost     # only the cost ratio
     python benchmarks/diagnose.py --alarms   # only the false-alarm rates (20 seeds each)
     python benchmarks/diagnose.py --effects  # the injected-effect table
+    python benchmarks/diagnose.py --summarise DIR   # matrix of a run's finished cases
     python benchmarks/diagnose.py --independent [--cases N] [--seed S] [--jobs 2] [--out DIR]
         # confusion matrix on scenes of the independent generator (tests/indep):
         # N cases per vocabulary effect, N clean sag + N clean decay, N/3 per
@@ -190,11 +191,10 @@ def _one_case(args):
 
 def independent(n_cases=30, seed=0, jobs=2, out=None, looks="supported"):
     """Confusion matrix of the diagnosis on independent scenes (see tests/indep/confusion.py)."""
-    import csv
     import json
     import multiprocessing as mp
 
-    from indep.confusion import case_list, format_summary, summarise
+    from indep.confusion import case_list
 
     out = Path(out or ROOT / "out" / "independent")
     out.mkdir(parents=True, exist_ok=True)
@@ -218,10 +218,21 @@ def independent(n_cases=30, seed=0, jobs=2, out=None, looks="supported"):
                   + (f" ({row['error']})" if row.get("error") else "")
                   + f"  {row['seconds']:.0f} s, elapsed {time.perf_counter() - t0:.0f} s",
                   flush=True)
-    rows.sort(key=lambda r: r["id"])
+    return _write_summary(rows, out, {"seed": seed, "cases_per_effect": n_cases, "jobs": jobs,
+                                      "looks": looks, "wall_s": time.perf_counter() - t0,
+                                      "cases_planned": len(cases)})
+
+
+def _write_summary(rows, out, meta):
+    """Matrix and rates of the rows; DIR/cases.json, DIR/cases.csv, DIR/summary.json."""
+    import csv
+    import json
+
+    from indep.confusion import format_summary, summarise
+
+    rows = sorted(rows, key=lambda r: r["id"])
     summary = summarise(rows)
-    summary.update({"seed": seed, "cases_per_effect": n_cases, "jobs": jobs, "looks": looks,
-                    "wall_s": time.perf_counter() - t0})
+    summary.update(meta)
     (out / "cases.json").write_text(json.dumps(rows, indent=1, default=str))
     (out / "summary.json").write_text(json.dumps(summary, indent=1, default=str))
     keys = sorted({k for r in rows for k in r if k not in ("effects", "trace")})
@@ -232,13 +243,25 @@ def independent(n_cases=30, seed=0, jobs=2, out=None, looks="supported"):
             w.writerow({k: (json.dumps(v) if isinstance(v, (list, dict)) else v)
                         for k, v in r.items()})
     print(format_summary(summary))
-    print(f"wall time {summary['wall_s']:.0f} s; rows in {out / 'cases.json'}")
+    if "wall_s" in meta:
+        print(f"wall time {meta['wall_s']:.0f} s; rows in {out / 'cases.json'}")
     return summary
+
+
+def summarise_run(out):
+    """Re-summarise DIR/cases.jsonl (e.g. of a run stopped early)."""
+    import json
+    out = Path(out)
+    rows = [json.loads(line) for line in open(out / "cases.jsonl") if line.strip()]
+    print(f"== {len(rows)} finished cases in {out / 'cases.jsonl'} ==")
+    return _write_summary(rows, out, {"partial": True})
 
 
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--independent", action="store_true")
+    ap.add_argument("--summarise", metavar="DIR", default=None,
+                    help="re-summarise an --independent run's DIR/cases.jsonl")
     ap.add_argument("--cases", type=int, default=30, help="--independent: cases per effect")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--jobs", type=int, default=2)
@@ -250,6 +273,9 @@ def main():
     ap.add_argument("--cost", action="store_true")
     ap.add_argument("--alarms", action="store_true")
     a = ap.parse_args()
+    if a.summarise:
+        summarise_run(a.summarise)
+        return
     if a.independent:
         independent(a.cases, a.seed, a.jobs, a.out, a.looks)
         return
