@@ -53,14 +53,16 @@ def clamp_region(visibility, side: str, strip_px: float, min_area_px: float,
                  close_px: int = 0) -> np.ndarray:
     """The block: a large grid-hidden region towards the clamp side, strip opened away, (h, w) bool.
 
-    A closing over ``close_px`` first bridges what the visibility window sees
-    as line-like inside the block (its split line, screw rims).
+    A closing over ``close_px`` along the face first bridges what the
+    visibility window sees as line-like inside the block (its split line,
+    screw rims) without growing the block towards the strip.
     """
     import cv2
     hidden = (visibility < 0.4).astype(np.uint8)
-    if close_px > 1:
+    if close_px > 1:               # along the face only: the region must not grow towards the strip
         c = int(close_px) | 1
-        hidden = cv2.morphologyEx(hidden, cv2.MORPH_CLOSE, cv2.getStructuringElement(cv2.MORPH_RECT, (c, c)))
+        ksize = (c, 1) if side == "top" else (1, c)
+        hidden = cv2.morphologyEx(hidden, cv2.MORPH_CLOSE, cv2.getStructuringElement(cv2.MORPH_RECT, ksize))
     k = int(max(2.2 * strip_px, 5)) | 1
     hidden = cv2.morphologyEx(hidden, cv2.MORPH_OPEN, cv2.getStructuringElement(cv2.MORPH_RECT, (k, k)))
     n, lab, stats, cent = cv2.connectedComponentsWithStats(hidden)
