@@ -80,15 +80,11 @@ def test_clean_decay_recovers_damping_ratio(tmp_path, strip, clamp, size):
     assert 1 / r["period_s"] == pytest.approx(f1 * np.sqrt(1 - zeta ** 2), rel=5e-3), r
 
 
-@pytest.mark.xfail(strict=True, raises=IndexError,
-                   reason="matcal.fit.trace.analyse_trace: IndexError in _extrema (empty "
-                          "selection) on a gappy tracked decay instead of a one-line InputError")
 def test_gappy_tracked_trace_gives_a_clear_error():
-    """The tracked tip of an independent decay video whose large swings were lost."""
+    """The tracked tip of an independent decay video whose large swings were lost
+    (147 samples left of 4 s): one line saying it is not a decay, no IndexError."""
     from matcal.errors import InputError
     from matcal.fit.trace import analyse_trace
     d = np.loadtxt(DATA / "indep_gappy_decay_trace.csv", delimiter=",", skiprows=1)
-    try:
+    with pytest.raises(InputError, match="not a decay"):
         analyse_trace(d[:, 0], d[:, 1], kind="displacement", unit="mm")
-    except InputError:
-        pass

@@ -212,6 +212,8 @@ def _extrema(t: np.ndarray, y: np.ndarray, raw: np.ndarray | None = None,
     values, alternating in sign.
     """
     raw = y if raw is None else raw
+    if y.size < 2:                        # nothing left (e.g. edges trimmed off a short trace)
+        return np.empty(0), np.empty(0)
     s = np.signbit(y)
     cross = np.flatnonzero(s[1:] != s[:-1]) + 1
     m = max(1, int(half_width))
