@@ -66,6 +66,7 @@ def test_out_is_a_file(spec, tmp_path, capsys):
     assert "not a directory" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_ctrl_c_stops_the_workers_and_keeps_finished_tasks(spec, tmp_path):
     """SIGINT to the whole process group, as a terminal's Ctrl-C: exit 130, one line,
     finished task folders whole, no process of the sweep left."""

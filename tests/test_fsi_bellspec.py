@@ -83,6 +83,7 @@ def _pull(setup):
     return static_pull(fsi, tm.points, d)["A"]
 
 
+@pytest.mark.slow
 def test_static_pull_isotropic_limit_and_homogenised_bell(monkeypatch):
     """Coarse bell, solid only, string at its end-of-contraction position.
 

@@ -25,12 +25,9 @@ def rows(tmp_path_factory):
             for cid in SUBSET}
 
 
-#: cases whose measurement failed on main while the translucent-root detection was being
-#: changed (not strict: the lead re-checks them at the end of the session)
+#: cases whose strip measurement fails today (translucent Ecoflex sag photos; the
+#: seeds are fixed, so these fail every time -- strict: a fixed tracker must say so here)
 MEASUREMENT_FAILS = {
-    "clean-sag-001": "matcal.video.strip: 'strip not found: only 8.7 mm of the 49.87 mm free "
-                     "length could be followed' (translucent Ecoflex sag photo, PNG, red ink) "
-                     "at b6b7b6c; measured fine at 8db9a22",
     "clean-sag-000": "matcal.video.strip: 'strip not found: only 4.0 mm of the 30.08 mm free "
                      "length could be followed' (translucent Ecoflex sag photo, JPEG, right "
                      "clamp, green ink)",
@@ -41,7 +38,7 @@ MEASUREMENT_FAILS = {
 
 
 def _cases(ids):
-    return [pytest.param(c, marks=pytest.mark.xfail(strict=False, reason=MEASUREMENT_FAILS[c]))
+    return [pytest.param(c, marks=pytest.mark.xfail(strict=True, reason=MEASUREMENT_FAILS[c]))
             if c in MEASUREMENT_FAILS else c for c in ids]
 
 

@@ -26,7 +26,7 @@ def _fails(reason):
 
 SAG_LOOKS = [
     pytest.param("blue", "anodised", (1280, 720), id="blue-anodised-720"),
-    pytest.param("red", "anodised", (1920, 1080), id="red-anodised-1080"),
+    pytest.param("red", "anodised", (1920, 1080), id="red-anodised-1080", marks=pytest.mark.slow),
     pytest.param("white_translucent", "anodised", (1920, 1080), id="translucent-anodised-1080"),
     pytest.param("red", "aluminium", (1280, 720), id="red-aluminium-720"),
     pytest.param("blue", "printed_white", (1920, 1080), id="blue-printedwhite-1080"),

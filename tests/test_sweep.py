@@ -1,6 +1,7 @@
 """matcal.sweep: spec checks, task keys, the Dask engine, resume, isolated failures."""
 import json
 import shutil
+import time
 
 import pandas as pd
 import pytest
@@ -154,16 +155,22 @@ def test_interrupt_keeps_finished_outputs(traces, tmp_path, client):
 
     with pytest.raises(KeyboardInterrupt):
         run_sweep(spec, out, client=client, progress=stop_after_one)
+    table = pd.read_csv(out / "results.csv")
+    assert (table["status"] == "done").all() and len(table) >= 1
+    # the test's own client is not closed by the sweep: a task it was running may
+    # still finish (into tasks/) -- wait for it, then nothing in tasks/ is partial
+    t0 = time.monotonic()
+    while any(client.processing().values()) and time.monotonic() - t0 < 60:
+        time.sleep(0.05)
     done = [d for d in (out / "tasks").iterdir()]
     assert done and all((d / "task.json").is_file() and (d / "calibration.json").is_file()
                         for d in done)
-    assert not (out / ".staging").exists()
-    table = pd.read_csv(out / "results.csv")
-    assert (table["status"] == "done").all() and len(table) >= 1
     res = run_sweep(spec, out, sequential=True)                # and the rest resumes
     assert (res.table["status"] == "done").all() and res.table["resumed"].sum() == len(done)
+    assert not (out / ".staging").exists()
 
 
+@pytest.mark.slow
 def test_modulus_batch_two_specimen_variants(tmp_path, client):
     """E of the bundled sag photo with the true and a 5 % thicker specimen.
 
