@@ -19,11 +19,14 @@ video (mm), or a laser/accelerometer signal from a lab sensor (any unit).
    by cycle from the extrema of the band-passed signal (one extremum per
    half cycle, parabolic sub-sample refinement, filter edges trimmed):
    local straight-line fits over ``2 * half_window + 1`` extrema of the
-   extremum times (half period) and of ``ln|extremum|`` (decay rate);
+   extremum times (half period) and of ``ln|extremum|`` (decay rate), cut
+   where the mode sinks into the in-band noise (:mod:`matcal.fit.cycles`,
+   :func:`matcal.fit.bandcheck.above_noise`);
 4. **per-cycle log decrement** ``ln(A_k / A_{k+2})`` vs amplitude and a test
    of amplitude dependence (least-squares slope of the per-cycle damping
    ratio vs amplitude over non-overlapping cycles, with its significance);
-5. **band-edge check** -- the two-pass gain of the band-pass at the
+5. **band checks** (:mod:`matcal.fit.bandcheck`) -- a mode inside the band,
+   the fit a mode of it, and the two-pass gain of the band-pass at the
    backbone's frequencies (:func:`band_gain`). When a mode whose frequency
    changes with amplitude reaches the sloping part of the band (gain below
    ``BAND_GAIN_WARN``), the changing gain reads as a changed decay rate, so
@@ -37,7 +40,6 @@ has the same exponent in all three).
 """
 from __future__ import annotations
 
-import dataclasses
 import logging
 import math
 from dataclasses import dataclass
@@ -45,12 +47,22 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
-from .band import above_noise as _above_noise
-from .band import band_gain, bandpass, dominant_frequency, peak_inside
-from .band import no_mode_message as _no_mode
-from .band import tail_indices as _tail
-from .band import check_band as _check_band
+from .band import band_gain, bandpass, dominant_frequency
 from .band import uniform as _uniform
+from .bandcheck import BAND_GAIN_WARN, peak_inside
+from .bandcheck import above_noise as _above_noise
+from .bandcheck import band_edge_check as _band_edge_check
+from .bandcheck import check_band as _check_band
+from .bandcheck import check_fit_in_band as _check_fit_in_band
+from .bandcheck import no_mode_message as _no_mode
+from .bandcheck import tail_indices as _tail
+from .cycles import AmplitudeDependence, Backbone, signal_backbone
+from .cycles import amplitude_dependence as _amplitude_dependence
+from .cycles import backbone_from_extrema as _backbone
+from .cycles import extrema as _extrema
+from .cycles import finite_backbone as _finite_backbone
+from .cycles import log_decrement as _log_decrement
+from .cycles import min_gap as _min_gap
 from .result import FitResult, Parameter, least_squares_fit
 from .tracefile import KINDS, Trace, read_trace
 from .tracefile import check_series as _check_series
@@ -63,60 +75,6 @@ log = logging.getLogger(__name__)
 
 #: default band: dominant peak frequency times (1 -+ this).
 DEFAULT_BAND_FRACTION = 0.4
-#: warn when the band-pass gain at a backbone frequency falls below this.
-BAND_GAIN_WARN = 0.95
-
-
-# ------------------------------------------------------------------ results
-@dataclass(frozen=True)
-class Backbone:
-    """Instantaneous decay properties, one point per half cycle.
-
-    ``t_s``, ``amplitude`` (signal unit), ``frequency_hz`` (damped),
-    ``damping_ratio``: (m,) ndarrays, in time order.
-    """
-
-    t_s: np.ndarray
-    amplitude: np.ndarray
-    frequency_hz: np.ndarray
-    damping_ratio: np.ndarray
-
-    def at(self, amplitude: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(frequency_hz, damping_ratio) linearly interpolated at ``amplitude``."""
-        o = np.argsort(self.amplitude)
-        a = self.amplitude[o]
-        return (np.interp(amplitude, a, self.frequency_hz[o], left=np.nan, right=np.nan),
-                np.interp(amplitude, a, self.damping_ratio[o], left=np.nan, right=np.nan))
-
-    def to_record(self) -> dict:
-        """``{"amplitude": [...], "frequency_hz": [...], "damping_ratio": [...]}``."""
-        return {"amplitude": [float(v) for v in self.amplitude],
-                "frequency_hz": [float(v) for v in self.frequency_hz],
-                "damping_ratio": [float(v) for v in self.damping_ratio]}
-
-
-@dataclass(frozen=True)
-class AmplitudeDependence:
-    """Least-squares line ``zeta = zeta_0 + slope * amplitude`` over cycles.
-
-    ``slope`` in 1/(signal unit) with ``slope_stderr``, two-sided
-    ``p_value`` of slope = 0, ``relative_change`` = slope * (amplitude range)
-    / mean zeta; ``amplitude_dependent`` when p < 1e-3 and
-    |relative_change| > 0.1.
-    """
-
-    zeta_0: float
-    slope: float
-    slope_stderr: float
-    p_value: float
-    relative_change: float
-    amplitude_dependent: bool
-    n_cycles: int
-
-    def to_record(self) -> dict:
-        return {"slope_per_unit": self.slope, "slope_stderr": self.slope_stderr,
-                "p_value": self.p_value, "relative_change": self.relative_change,
-                "zeta_0": self.zeta_0, "n_cycles": self.n_cycles}
 
 
 @dataclass(frozen=True)
@@ -201,126 +159,6 @@ class DecayAnalysis:
 
 
 # ----------------------------------------------------------------- analysis
-def _extrema(t: np.ndarray, y: np.ndarray, raw: np.ndarray | None = None,
-             half_width: int = 1, min_gap: int = 3) -> tuple[np.ndarray, np.ndarray]:
-    """One extremum per half cycle of ``y`` (between its zero crossings).
-
-    Each extremum is refined by a least-squares parabola through the
-    ``2 * half_width + 1`` samples of ``raw`` (default ``y``) around it.
-    Half cycles shorter than ``min_gap`` samples are taken for noise
-    crossings and skipped (:func:`_min_gap`). Returns times (s) and signed
-    values, alternating in sign.
-    """
-    raw = y if raw is None else raw
-    if y.size < 2:                        # nothing left (e.g. edges trimmed off a short trace)
-        return np.empty(0), np.empty(0)
-    s = np.signbit(y)
-    cross = np.flatnonzero(s[1:] != s[:-1]) + 1
-    m = max(1, int(half_width))
-    u = np.arange(-m, m + 1, dtype=float)
-    V = np.column_stack([np.ones_like(u), u, u * u])
-    P = np.linalg.pinv(V)
-    dt = t[1] - t[0]
-    tp, vp = [], []
-    for i0, i1 in zip(cross[:-1], cross[1:]):
-        if i1 - i0 < min_gap:
-            continue
-        k = i0 + int(np.argmax(np.abs(y[i0:i1])))
-        if k - m < 0 or k + m >= y.size:
-            continue
-        c0, c1, c2 = P @ raw[k - m:k + m + 1]
-        d = -c1 / (2 * c2) if c2 != 0 else 0.0
-        if abs(d) > m:
-            d, val = 0.0, raw[k]
-        else:
-            val = c0 + c1 * d + c2 * d * d
-        tp.append(t[k] + d * dt)
-        vp.append(val)
-    tp, vp = np.asarray(tp), np.asarray(vp)
-    if tp.size > 1:                       # keep a strictly alternating sequence
-        ok = np.r_[True, np.signbit(vp[1:]) != np.signbit(vp[:-1])]
-        tp, vp = tp[ok], vp[ok]
-    return tp, vp
-
-
-def _min_gap(fs: float, f_hz: float) -> int:
-    """Shortest half cycle (samples) taken for a real one: 3, or 0.3 of the mode's
-    half period when the sampling is coarse (a 1.9 kHz mode sampled at 10 kHz
-    has 2.6 samples per half cycle)."""
-    return int(min(3, max(1, int(0.3 * fs / (2.0 * f_hz)))))
-
-
-def _backbone(tp: np.ndarray, vp: np.ndarray, half_window: int) -> Backbone:
-    """Local straight-line fits over 2*half_window+1 extrema."""
-    h = half_window
-    n = tp.size
-    amp, fr, ze, tt = [], [], [], []
-    idx = np.arange(-h, h + 1, dtype=float)
-    for k in range(h, n - h):
-        sl = slice(k - h, k + h + 1)
-        half_period = np.polyfit(idx, tp[sl], 1)[0]
-        with np.errstate(divide="ignore", invalid="ignore"):   # a zero extremum: dropped later
-            lv = np.log(np.abs(vp[sl]))
-        if not np.all(np.isfinite(lv)):
-            for lst in (amp, fr, ze):
-                lst.append(math.nan)
-            tt.append(tp[k])
-            continue
-        slope, icpt = np.polyfit(tp[sl] - tp[k], lv, 1)
-        wd = math.pi / half_period
-        ze.append(-slope / math.hypot(wd, slope))
-        fr.append(wd / (2 * math.pi))
-        amp.append(math.exp(icpt))
-        tt.append(tp[k])
-    return Backbone(np.asarray(tt), np.asarray(amp), np.asarray(fr), np.asarray(ze))
-
-
-def signal_backbone(t_s: np.ndarray, y: np.ndarray, f_hz: float,
-                    half_window: int = 2) -> Backbone:
-    """The backbone of a signal that holds one mode already (e.g. band-passed).
-
-    ``t_s``, ``y`` : (n,) uniform samples (s, signal unit); ``f_hz`` the mode's
-    frequency (sets the extremum refinement). Non-finite points are left out.
-    """
-    t, y = np.asarray(t_s, float), np.asarray(y, float)
-    fs = 1.0 / float(np.median(np.diff(t)))
-    hw = max(1, int(round(fs / (8.0 * f_hz))))
-    tp, vp = _extrema(t, y - np.median(y), half_width=hw, min_gap=_min_gap(fs, f_hz))
-    return _finite_backbone(_backbone(tp, vp, half_window))[0]
-
-
-def _log_decrement(vp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    a = np.abs(vp)
-    with np.errstate(divide="ignore", invalid="ignore"):   # zero extrema: dropped by the caller
-        delta = np.log(a[:-2] / a[2:])
-    return delta, np.sqrt(a[:-2] * a[2:])
-
-
-def _amplitude_dependence(delta: np.ndarray, amp: np.ndarray) -> AmplitudeDependence | None:
-    """Slope of the per-cycle zeta vs amplitude over non-overlapping cycles."""
-    from scipy.stats import t as student
-
-    d, a = delta[::2], amp[::2]
-    if d.size < 5:
-        return None
-    z = d / np.sqrt(4 * math.pi ** 2 + d * d)
-    A = np.column_stack([np.ones_like(a), a])
-    coef, *_ = np.linalg.lstsq(A, z, rcond=None)
-    r = z - A @ coef
-    dof = z.size - 2
-    s2 = float(r @ r) / dof
-    try:
-        cov = s2 * np.linalg.inv(A.T @ A)
-    except np.linalg.LinAlgError:              # all cycles at one amplitude: no slope
-        return None
-    se = math.sqrt(cov[1, 1])
-    tstat = coef[1] / se if se > 0 else math.inf
-    p = float(2 * student.sf(abs(tstat), dof))
-    rel = float(coef[1] * (a.max() - a.min()) / np.mean(z)) if np.mean(z) != 0 else math.inf
-    return AmplitudeDependence(float(coef[0]), float(coef[1]), float(se), p, rel,
-                               bool(p < 1e-3 and abs(rel) > 0.1), int(z.size))
-
-
 def _sinusoid_fit(t: np.ndarray, y: np.ndarray, f0: float, z0: float, unit: str) -> FitResult:
     """Least squares of the damped sinusoid with offset on (t, y)."""
     tau = t - t[0]
@@ -458,53 +296,9 @@ def _analyse(t, xv, fs, band, given, kind, unit, half_window) -> DecayAnalysis:
     return _band_edge_check(an, fs, (lo, hi)) if filtered else an
 
 
-def _check_fit_in_band(fit: FitResult, t, x, band) -> None:
-    """The band-passed fit must be a mode of the band: frequency inside, bandwidth narrower.
-
-    A damped sinusoid fitted to a band holding no mode takes the leakage of
-    one outside (its frequency lands outside the band) or the filter's own
-    ringing (a half-power bandwidth ``2 zeta f`` as wide as the band).
-    """
-    lo, hi = band
-    f, z = fit.value("frequency_hz"), fit.value("zeta")
-    if not (lo <= f <= hi):
-        raise InputError(_no_mode(t, x, band, f"the fitted oscillation is at {f:.4g} Hz"))
-    if not (2.0 * abs(z) * f < hi - lo):
-        raise InputError(_no_mode(t, x, band, f"the fitted damping ratio {z:.3g} is as wide "
-                                              "as the band: the filter's own ringing"))
-
-
 def _warn(fit: FitResult, msg: str) -> FitResult:
     log.warning(msg)
     return fit.with_warning(msg)
-
-
-def _finite_backbone(bb: Backbone) -> tuple[Backbone, int]:
-    """The backbone without points where any estimate is not finite; (backbone, number dropped)."""
-    ok = (np.isfinite(bb.t_s) & np.isfinite(bb.amplitude) & np.isfinite(bb.frequency_hz)
-          & np.isfinite(bb.damping_ratio))
-    if ok.all():
-        return bb, 0
-    return Backbone(bb.t_s[ok], bb.amplitude[ok], bb.frequency_hz[ok], bb.damping_ratio[ok]), \
-        int((~ok).sum())
-
-
-def _band_edge_check(an: DecayAnalysis, fs: float, band: tuple[float, float]) -> DecayAnalysis:
-    """Record the band-pass gain over the backbone frequencies; warn near a band edge."""
-    f = an.backbone.frequency_hz
-    if f.size == 0:
-        return an
-    g = band_gain(f, fs, band)
-    rng = (float(g.min()), float(g.max()))
-    fit = an.fit
-    if rng[0] < BAND_GAIN_WARN:
-        f_edge = float(f[int(np.argmin(g))])
-        msg = (f"the mode reaches the sloping edge of the band {band[0]:.4g}:{band[1]:.4g} Hz "
-               f"(gain {rng[0]:.2f} at {f_edge:.4g} Hz): the backbone damping ratio is biased "
-               f"where its frequency changes; widen the band")
-        log.warning(msg)
-        fit = fit.with_warning(msg)
-    return dataclasses.replace(an, band_gain_range=rng, fit=fit)
 
 
 def _assemble(fit, tw, yw, tp, vp, delta, damp, band, kind, unit, half_window) -> DecayAnalysis:
