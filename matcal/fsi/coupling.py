@@ -223,6 +223,11 @@ class MonolithicFSI:
         (:mod:`matcal.fsi.solidblock`; multiplier per unit E at the theta
         point, in ``ps``) and the forms of ``make_forms(..., mixed=True)``.
         Off by default (displacement formulation).
+    body : matcal.fsi.body.AxialBody or None
+        A rigid frame free to move along the axis: one extra unknown (its
+        velocity U, last in the Newton vector) carrying the dofs of
+        ``body.carried`` and, with ``translate_mesh``, the whole mesh
+        (:mod:`matcal.fsi.body`). ``self.body_state`` holds U and Z.
     """
 
     tmesh: object
@@ -244,6 +249,7 @@ class MonolithicFSI:
     symmetry: tuple = ()
     shape_derivative: bool = False
     mixed: bool = False
+    body: object = None
     t: float = 0.0
     _lu: object = field(default=None, repr=False)
 
@@ -296,11 +302,38 @@ class MonolithicFSI:
         self._rf = np.zeros(self.nv)
         self._stale = True
         self._prescribe(self.t, self.v, self.u)
+        self._init_body(mesh_fixed)
 
     @property
     def motion_dofs(self) -> dict:
         """Velocity dofs (indices into ``v``) each ``motion`` key prescribes, ``{key: (n,) int array}``."""
         return dict(self._bc)
+
+    def _init_body(self, mesh_fixed) -> None:
+        """The free body's dofs: carried axial velocity dofs, translated mesh dofs, its unknown."""
+        from .body import BodyState, carried_dofs
+
+        self._rv = np.zeros(self.nv)
+        self.body_state = None
+        if self.body is None:
+            self._ib = None
+            return
+        self.body.check(self.motion, self.shape_derivative)
+        self.body_state = BodyState(float(self.body.u0))
+        self._cdofs = carried_dofs(self._bc, self.body.carried)
+        moved = np.concatenate([self._bc[k] for k in self.body.carried])
+        if self.body.translate_mesh:
+            outer = np.setdiff1d(mesh_fixed, np.setdiff1d(self.solid_dofs, np.concatenate(list(self._bc.values()))))
+            moved = np.union1d(moved, outer)
+        self._frame = np.setdiff1d(moved[moved % 2 == 1], self.symmetry_dofs)
+        self._ib = self.nv + self.np_ + self.nps
+        self.free = np.append(self.free, self._ib)
+        self.v[self._cdofs] += self.body_state.U
+
+    def _body_z(self, U) -> float:
+        """Frame position (m) at the end of the step for the end velocity U."""
+        b = self.body_state
+        return b.Z + self.dt * (self.theta * U + (1 - self.theta) * b.U)
 
     # ------------------------------------------------------------------ setup
     def _init_solid(self, mesh, ev, sub) -> tuple:
@@ -352,13 +385,17 @@ class MonolithicFSI:
         u[self.symmetry_dofs] = 0.0
 
     # ------------------------------------------------------------ residuals
-    def _kinematics(self, v, t_new):
+    def _kinematics(self, v, t_new, U=None):
         th, dt = self.theta, self.dt
         vth = th * v + (1 - th) * self.vo
         u = self.u.copy()
         sd = self.solid_dofs
         u[sd] = self.u[sd] + dt * vth[sd]
+        if self._ib is not None:
+            u[self._frame] = 0.0
         self._prescribe(t_new, np.zeros_like(v), u)
+        if self._ib is not None:
+            u[self._frame] += self._body_z(self.body_state.U if U is None else U)
         um, jmin = self.mesh_motion.update(u, t_new)
         uth = self.u + th * (um - self.u)
         return vth, um, uth, jmin
@@ -404,13 +441,15 @@ class MonolithicFSI:
     def _fluid_fields(self, v, vth, um):
         return point_fields(self.bvf, um, (um - self.u) / self.dt, v, self.vo, vth, self._ip, self.axisymmetric)
 
-    def residual(self, v, p, t_new, jac=False, ps=None):
-        """Residual (and optionally the Newton matrix) at the iterate (v, p[, ps]).
+    def residual(self, v, p, t_new, jac=False, ps=None, U=None):
+        """Residual (and optionally the Newton matrix) at the iterate (v, p[, ps][, U]).
 
         ``ps`` (nps,) are the solid-pressure unknowns of ``mixed=True`` (default
-        ``self.ps``); R and K are then over (v, p, ps).
+        ``self.ps``); R and K are then over (v, p, ps). With a ``body``, ``U``
+        is its velocity (default the last converged one; ``v`` holds the
+        carried dofs' velocities already) and R, K get its row last.
         """
-        vth, um, uth, jmin = self._kinematics(v, t_new)
+        vth, um, uth, jmin = self._kinematics(v, t_new, U)
         fw = self._fluid_fields(v, vth, um)
         r_v, r_p = residual_forms(self.fluid, self.dt, self.theta, self.axisymmetric)
         rf = r_v.assemble(self.bvf, p=np.asarray(self.bpf.interpolate(p)), **fw)
@@ -440,6 +479,14 @@ class MonolithicFSI:
             K = sp.bmat([[A, B, Ms[1]], [B.T, None, None], [Ms[2], None, Ms[3]]], format="csc")
         elif jac:
             K = sp.bmat([[A, B], [B.T, None]], format="csc")
+        self._rv = R[: self.nv].copy()
+        if self._ib is not None:
+            from .body import augment
+
+            s = 2.0 * np.pi if self.axisymmetric else 1.0
+            U = self.body_state.U if U is None else U
+            R, K = augment(R, K, self.nv, self._cdofs, self.body.mass_kg / s, self.body.force_N / s,
+                           U, self.body_state.U, self.dt)
         return R, K, um, jmin
 
     def _shape_matrix(self, A, B, fw, v, p, Ms=None):
@@ -528,9 +575,13 @@ class MonolithicFSI:
         """
         t0 = time.perf_counter()
         t_new = self.t + self.dt
-        x = np.concatenate([self.v, self.p, self.ps])
-        n1 = self.nv + self.np_
+        body = self._ib is not None
+        x = np.concatenate([self.v, self.p, self.ps] + ([[self.body_state.U]] if body else []))
+        n1, n2 = self.nv + self.np_, self.nv + self.np_ + self.nps
         self._prescribe(t_new, x[: self.nv], np.zeros(self.nv))
+        if body:
+            vc = x[self._cdofs].copy()  # prescribed velocity relative to the frame
+            x[self._cdofs] = vc + x[n2]
         nfact, dv, res = 0, np.inf, np.inf
         hist_x, hist_g = [], []
         fr = self.free
@@ -538,12 +589,15 @@ class MonolithicFSI:
         for it in range(1, self.maxiter + 1):
             need = self._lu is None or self._stale
             try:
-                R, K, um, jmin = self.residual(x[: self.nv], x[self.nv:n1], t_new, jac=need, ps=x[n1:])
+                R, K, um, jmin = self.residual(x[: self.nv], x[self.nv:n1], t_new, jac=need, ps=x[n1:n2],
+                                               U=x[n2] if body else None)
             except ConvergenceError:
                 if step is None or cuts >= 4:
                     raise
                 step, cuts = 0.5 * step, cuts + 1  # the iterate would invert the mesh: back-track
                 x[fr] = xf + step
+                if body:
+                    x[self._cdofs] = vc + x[n2]
                 hist_x, hist_g = [], []
                 continue
             res = float(np.linalg.norm(R[fr]))
@@ -566,7 +620,9 @@ class MonolithicFSI:
                 hist_x.pop(0)
                 hist_g.pop(0)
             x[fr] = xf + step
-            vfree = fr < self.nv
+            if body:
+                x[self._cdofs] = vc + x[n2]
+            vfree = (fr < self.nv) | (fr == n2)
             dv_new = float(np.abs(step[vfree]).max())
             if it == self.refactor_after or (it > 4 and dv_new > 2.0 * dv):
                 self._stale = True  # slow or diverging: the reused matrix is too far off
@@ -581,8 +637,10 @@ class MonolithicFSI:
                                    f"({self.maxiter} iterations, |dv| = {dv:.2e} m/s); reduce the time step")
         if it >= self.refactor_after:
             self._stale = True  # start the next step with a fresh matrix
-        v, p, ps = x[: self.nv].copy(), x[self.nv:n1].copy(), x[n1:].copy()
-        _, um, _, jmin = self._kinematics(v, t_new)
+        v, p, ps = x[: self.nv].copy(), x[self.nv:n1].copy(), x[n1:n2].copy()
+        _, um, _, jmin = self._kinematics(v, t_new, x[n2] if body else None)
+        if body:
+            self.body_state.Z, self.body_state.U = self._body_z(x[n2]), float(x[n2])
         self.vo, self.v, self.p, self.ps, self.u = v.copy(), v, p, ps, um
         self.t, self.jmin = t_new, jmin
         return StepInfo(t_new, it, nfact, jmin, res, time.perf_counter() - t0)
@@ -601,6 +659,15 @@ class MonolithicFSI:
         ix = np.unique(np.concatenate([self.bv.get_dofs(n).all() for n in names]))
         comp = ix % 2
         f = np.array([-self._rf[ix[comp == k]].sum() for k in (0, 1)])
+        return 2.0 * np.pi * f if self.axisymmetric else f
+
+    def reaction(self, key: str) -> np.ndarray:
+        """Force (N; per unit depth in a planar problem) the prescribed motion ``key`` applies
+        to the dofs it moves: the coupled momentum residual summed over them per component,
+        ``(2,)`` (axisymmetric: times 2 pi; the radial entry is a diagnostic sum).
+        Valid at a converged step."""
+        ix = self._bc[key]
+        f = np.array([self._rv[ix[ix % 2 == k]].sum() for k in (0, 1)])
         return 2.0 * np.pi * f if self.axisymmetric else f
 
     def displacement_at(self, vertex: int) -> np.ndarray:
