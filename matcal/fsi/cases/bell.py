@@ -38,10 +38,10 @@ from ..fluid import FluidProperties
 from ..gait import PHASES, Gait, phase_of, string_motion
 from ..meshing import BellGeometry, bell_tank
 from ..output import claim_outputs
-from ..runner import CsvSeries, close_frames, run_steps
+from ..runner import CsvSeries, close_frames
 
 __all__ = ["BellSetup", "SOLID_LAWS", "ATTACHMENTS", "RESOLUTIONS", "OUTPUTS", "BellResult", "default_margin_calibration",
-           "solids_from_records", "build", "preload", "static_pull", "run", "run_case"]
+           "solids_from_records", "build", "preload", "static_pull", "remesh_sizes", "run", "run_case"]
 
 log = logging.getLogger(__name__)
 
@@ -53,7 +53,7 @@ RESOLUTIONS = {
 }
 
 #: Files a run writes into its output directory.
-OUTPUTS = ("forces.csv", "margin.csv", "shape.csv", "margin.png", "bell.pvd", "vorticity.mp4",
+OUTPUTS = ("forces.csv", "margin.csv", "shape.csv", "remesh.csv", "margin.png", "bell.pvd", "vorticity.mp4",
            "vtk", "frames")
 
 #: Boundaries bounding the bell (the force on the body is summed over them).
@@ -85,6 +85,11 @@ class BellSetup:
         attachment line (which also holds the underside's rotation there);
         "point": at the line's centre vertex only, the bell free to rotate
         about it.
+    remesh_below : float
+        When a step ends with the smallest mesh Jacobian below this value
+        (and above ``guard``), the fluid is remeshed in the current
+        configuration and the fields transferred (:mod:`matcal.fsi.remesh`);
+        0 switches remeshing off (the guard then stops the run).
     """
 
     gait: Gait = Gait()
@@ -99,6 +104,7 @@ class BellSetup:
     solid_law: str = "homogenised"
     bell_file: object = None
     attachment: str = "line"
+    remesh_below: float = 0.3
 
 
 #: Solid laws of the bell (BellSetup.solid_law).
@@ -321,12 +327,14 @@ class _Writers:
         self.out, self.setup = out, setup
         (out / "frames").mkdir(parents=True, exist_ok=True)
         g = setup.geometry
-        self.probe = fsi.bv.probes(g.mid(np.linspace(0.0, g.radius, 41))[0])  # (2 m, N): r rows, then z
         self.mid0 = g.mid(np.linspace(0.0, g.radius, 41))[0]
+        self._probe = (None, None)
         self.csv = CsvSeries(out, {
             "forces.csv": ["t_s", "fz_N", "fr_diag_N", "string_dr_mm", "string_dz_mm", "phase", "mesh_jmin"],
             "margin.csv": ["t_s", "margin_r_mm", "margin_z_mm", "string_r_mm", "string_z_mm"],
-            "shape.csv": ["t_s", "s_index", "r_mm", "z_mm"]})
+            "shape.csv": ["t_s", "s_index", "r_mm", "z_mm"],
+            "remesh.csv": ["t_s", "jmin_before", "fluid_elements_before", "fluid_elements_after", "mass_error",
+                           "momentum_error", "kinetic_error", "fz_next_old_N", "fz_next_new_N", "force_jump"]})
         self.pvd = PvdSeries(out, "bell")
         self.frames: list[Path] = []
         self.shapes: list[tuple[float, np.ndarray]] = []
@@ -336,12 +344,27 @@ class _Writers:
                                     f"{d_mm[1]:.5f}", PHASES[phase], f"{jmin:.4f}"])
         self.csv.row("margin.csv", [f"{t:.6f}"] + [f"{x:.5f}" for x in (*margin_mm, *string_mm)])
 
+    def remeshed(self, rep, fz_old, fz_new, jump):
+        self.csv.row("remesh.csv", [f"{rep.t:.6f}", f"{rep.jmin_before:.4f}", rep.elements_before, rep.elements_after,
+                                    f"{rep.mass_error:.3e}", f"{rep.momentum_error:.3e}", f"{rep.kinetic_error:.3e}",
+                                    f"{fz_old:.6e}" if fz_old is not None else "", f"{fz_new:.6e}",
+                                    f"{jump:.3e}" if jump is not None else ""])
+
+    def _mid_displacement(self, fsi):
+        """Solid displacement (2, 41) at the reference mid-surface points (through remeshes)."""
+        from skfem import Basis, ElementTriP2, ElementVector
+        from ..remesh import solid_reference, total_displacement
+
+        ref = solid_reference(fsi)
+        if self._probe[0] is not ref:
+            self._probe = (ref, Basis(ref, ElementVector(ElementTriP2())).probes(self.mid0))
+        return (self._probe[1] @ total_displacement(fsi)).reshape(2, -1)
+
     def frame(self, fsi, k: int):
         from ..output import axisym_vorticity_png
 
         self.pvd.add(fsi, k)
-        u = (self.probe @ fsi.u).reshape(2, -1)
-        xy = 1e3 * (self.mid0 + u).T
+        xy = 1e3 * (self.mid0 + self._mid_displacement(fsi)).T
         for i, (r, z) in enumerate(xy):
             self.csv.row("shape.csv", [f"{fsi.t:.6f}", i, f"{r:.5f}", f"{z:.5f}"], flush=False)
         self.csv.files["shape.csv"].flush()
@@ -359,6 +382,52 @@ class _Writers:
         if len(t):
             margin_png(self.out / "margin.png", t, margin_mm, string_mm, self.shapes)
         close_frames(self.out, self.frames)
+
+
+def remesh_sizes(fsi, resolution="coarse", setup: BellSetup = BellSetup()):
+    """Element sizes of a bell remesh: the preset's, the refinement box around the bell as it is now."""
+    from ..remesh import RemeshSizes
+
+    res = _resolution(resolution)
+    x = fsi.tmesh.mesh.p[:, np.unique(fsi.tmesh.mesh.t[:, fsi.tmesh.mesh.subdomains["solid"]])]
+    x = x + fsi.u[fsi.bv.nodal_dofs[:, np.unique(fsi.tmesh.mesh.t[:, fsi.tmesh.mesh.subdomains["solid"]])]]
+    h = res["h_bell"]
+    return RemeshSizes(h, res["h_far"], 0.004, 0.15,
+                       (0.0, float(x[0].max()) + 0.03, float(x[1].min()) - 0.07, float(x[1].max()) + 0.03, 3.0 * h))
+
+
+def _step_or_remesh(fsi, k, n_steps, out, resolution, setup, writers, fz_scale):
+    """Step k of the run; remesh first when the last step left the mesh below ``remesh_below``.
+
+    Returns (fsi, info) - a new solver after a remesh. A remesh steps the old
+    and the new solver once each from the same state and records the force
+    jump |fz_new - fz_old| / max(|fz_old|, fz_scale) in ``remesh.csv``.
+    """
+    from ..remesh import remesh
+
+    if setup.remesh_below > 0 and fsi.jmin < setup.remesh_below:
+        new, rep = remesh(fsi, remesh_sizes(fsi, resolution, setup))
+        fz_old = None
+        try:
+            fsi.step()
+            fz_old = float(fsi.force(list(BODY))[1])
+        except MatcalError:
+            pass  # the old mesh would not take another step: no comparison
+        fsi = new
+        info = _step(fsi, out)
+        fz_new = float(fsi.force(list(BODY))[1])
+        jump = None if fz_old is None else abs(fz_new - fz_old) / max(abs(fz_old), fz_scale, 1e-12)
+        writers.remeshed(rep, fz_old, fz_new, jump)
+        log.info("remeshed at t=%.4f: %s; force jump %s", rep.t, rep, jump)
+        return fsi, info
+    return fsi, _step(fsi, out)
+
+
+def _step(fsi, out):
+    try:
+        return fsi.step()
+    except MatcalError as exc:
+        raise ConvergenceError(f"{exc}; outputs up to t = {fsi.t:.4f} s kept in {out}") from None
 
 
 def run(calibration, cycles: float = 1, resolution="coarse", out_dir="bell-out", force: bool = False,
@@ -404,8 +473,6 @@ def run(calibration, cycles: float = 1, resolution="coarse", out_dir="bell-out",
     except MatcalError as exc:
         raise ConvergenceError(f"bell rest shape (net weight on the CAD shape): {exc}") from None
     log.info("rest shape: %s", pre)
-    A, X_A = tm.points["A"], tm.mesh.p[:, tm.points["A"]]
-    S = tm.points["string"]
     gait = setup.gait
     n_steps = int(round(cycles * gait.cycle_s / fsi.dt))
     if max_steps is not None:
@@ -413,24 +480,31 @@ def run(calibration, cycles: float = 1, resolution="coarse", out_dir="bell-out",
     every = max(1, int(round(gait.cycle_s / fsi.dt / setup.frames_per_cycle)))
     out.mkdir(parents=True, exist_ok=True)
     wr = _Writers(out, fsi, tm, setup)
-    rest = 1e3 * (X_A + fsi.displacement_at(A))
+
+    def position(name):
+        t = fsi.tmesh
+        return 1e3 * (t.mesh.p[:, t.points[name]] + fsi.displacement_at(t.points[name]))
+
+    rest = position("A")
     ts, fz, margins, strings, walls = [], [], [], [], []
-
-    def observe(info):
-        f = fsi.force(list(BODY))
-        d_mm, _ = string_motion(gait, info.t)
-        margin = 1e3 * (X_A + fsi.displacement_at(A))
-        spt = 1e3 * (tm.mesh.p[:, S] + fsi.displacement_at(S))
-        wr.row(info.t, f, d_mm, margin, spt, int(phase_of(gait, info.t)), info.jmin)
-        ts.append(info.t)
-        fz.append(f[1])
-        margins.append(margin)
-        strings.append(d_mm)
-        walls.append(info.wall_s)
-        return f[1], margin
-
     try:
-        run_steps(fsi, n_steps, every, out, observe, wr.frame, progress)
+        wr.frame(fsi, 0)
+        for k in range(1, n_steps + 1):
+            scale = float(np.sqrt(np.mean(np.square(fz)))) if fz else 0.0
+            fsi, info = _step_or_remesh(fsi, k, n_steps, out, resolution, setup, wr, scale)
+            f = fsi.force(list(BODY))
+            d_mm, _ = string_motion(gait, info.t)
+            margin, spt = position("A"), position("string")
+            wr.row(info.t, f, d_mm, margin, spt, int(phase_of(gait, info.t)), info.jmin)
+            ts.append(info.t)
+            fz.append(f[1])
+            margins.append(margin)
+            strings.append(d_mm)
+            walls.append(info.wall_s)
+            if k % every == 0:
+                wr.frame(fsi, k // every)
+            if progress is not None:
+                progress(replace(info, step=k, n_steps=n_steps), f[1], margin)
     finally:
         wr.close(np.array(ts), np.array(margins).reshape(-1, 2), np.array(strings).reshape(-1, 2))
     return BellResult(np.array(ts), np.array(fz), np.array(margins).reshape(-1, 2),
