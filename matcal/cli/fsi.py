@@ -14,7 +14,7 @@ import sys
 import time
 from pathlib import Path
 
-__all__ = ["register", "run_fin", "run_bell", "positive_float", "format_duration", "Progress"]
+__all__ = ["register", "run_fin", "run_bell", "positive_float", "format_duration", "Progress", "swim_lines"]
 
 
 def positive_float(text: str) -> float:
@@ -113,6 +113,10 @@ def register(sub) -> None:
     b.add_argument("--attachment", choices=["line", "point"], default="line",
                    help="string displacement over the 4 mm attachment line (default) or at its centre "
                         "vertex only (the bell free to rotate about it)")
+    b.add_argument("--swim", action="store_true",
+                   help="free swimming: bell + hull (mass and buoyancy from the bell file's [hull]) move "
+                        "along the axis, the tank following; writes swim.csv and swim.json and prints "
+                        "distance per cycle, speed, input work, cost of transport, Strouhal numbers")
     _add_length(b, "gait cycle")
     b.add_argument("--resolution", choices=["coarse", "medium", "fine"], default="coarse",
                    help="mesh and time-step preset (default coarse)")
@@ -185,7 +189,8 @@ def run_bell(args) -> int:
 
     name = "matcal fsi bell"
     margin = args.margin_calibration or default_margin_calibration()
-    setup = BellSetup(solid_law=args.solid_law, bell_file=args.bell_file, attachment=args.attachment)
+    setup = BellSetup(solid_law=args.solid_law, bell_file=args.bell_file, attachment=args.attachment,
+                      swim=args.swim)
     cal, margin_rec = read_record(args.calibration), read_record(margin)   # read once per run
     solids = check_bell(cal, margin_rec, setup)  # a bad record or bell file fails here, before any output
     period = setup.gait.cycle_s
@@ -199,7 +204,8 @@ def run_bell(args) -> int:
                                         f"({margin_mm[0]:.2f}, {margin_mm[1]:.2f}) mm"))
         sys.stderr.flush()
 
-    sys.stderr.write(f"{name}: {args.resolution} resolution, {args.solid_law} solid, {cycles:g} cycle(s) = "
+    sys.stderr.write(f"{name}: {args.resolution} resolution, {args.solid_law} solid, "
+                     f"{'free swimming, ' if args.swim else ''}{cycles:g} cycle(s) = "
                      f"{cycles * period:g} s in {n} steps, margin material from {margin} "
                      f"-> {args.out}\n")
     with _stopped_note(name, args.out):
@@ -207,4 +213,25 @@ def run_bell(args) -> int:
                   force=args.force, progress=progress, margin_record=margin_rec, setup=setup)
     sys.stderr.write(f"{name}: done, {res.n_steps} steps, {res.n_dofs} dofs, "
                      f"{float(res.wall_s.sum()):.0f} s; outputs in {res.out_dir}\n")
+    if getattr(res, "swim", None):
+        print(swim_lines(res.swim, Path(res.out_dir) / "swim.json"))
     return 0
+
+
+def _fmt(x, spec: str, unit: str = "") -> str:
+    return "n/a (the swimmer did not advance)" if x is None else f"{x:{spec}}{unit}"
+
+
+def swim_lines(s: dict, where) -> str:
+    """The swimming summary as printed by ``matcal fsi bell --swim``."""
+    return "\n".join([
+        f"free swimming over {s['cycles']:.3g} cycle(s) of {s['period_s']:g} s:",
+        f"  distance            {1e3 * s['distance_m']:+.3f} mm = "
+        f"{_fmt(s['distance_per_cycle_diameters'], '+.4f')} bell diameters per cycle (+ towards the apex)",
+        f"  mean speed          {_fmt(s['mean_speed_m_s'] and 1e3 * s['mean_speed_m_s'], '+.3f', ' mm/s')}"
+        f" (peak {1e3 * s['peak_speed_m_s']:.3f} mm/s, Re {_fmt(s['reynolds'], '.0f')})",
+        f"  input work          {_fmt(s['input_work_per_cycle_J'], '.4g', ' J')} per cycle (string force . velocity)",
+        f"  cost of transport   {_fmt(s['cost_of_transport_J_kg_m'], '.4g', ' J/(kg m)')}"
+        f" (mass {s['mass_kg']:.4g} kg)",
+        f"  Strouhal            margin {_fmt(s['strouhal_margin'], '.3g')}, stroke {_fmt(s['strouhal_stroke'], '.3g')}",
+        f"  summary             {where}"])

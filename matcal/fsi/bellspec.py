@@ -16,6 +16,10 @@ Format (``data/specimens/bell.toml``; every key required unless marked)::
     matrix_poisson = 0.0               # Poisson ratio of the smeared matrix, [0, 0.5)
     wrinkled_fraction = 0.1            # stiffness share a wrinkled membrane keeps, (0, 1]
     hoop_smoothing_strain = 0.002      # smoothing strain of the tension-only hoop, > 0
+    [hull]                             # optional section (free swimming, ``--swim``)
+    mass_g = 100.0                     # rigid mass moving with the apex (syringe, servo, housing), >= 0
+    volume_cm3 = 80.0                  # its displaced volume, >= 0; absent: the swimmer
+                                       # (bell + hull) is neutrally buoyant
 
 The fin materials are the bell regions' own records (Mold Star 30 centre,
 Ecoflex 30 margin); :func:`homogenised_solids` turns each region's isotropic
@@ -46,7 +50,8 @@ from ..specimen import read_toml
 __all__ = ["BellSpecimen", "load_bell_specimen", "default_bell_specimen", "homogenised_solids",
            "effective_density"]
 
-_KEYS = {"": ({"name", "fins", "membrane", "model"}, {"name", "model"}),
+_KEYS = {"": ({"name", "fins", "membrane", "model", "hull"}, {"name", "model", "hull"}),
+         "hull": ({"mass_g", "volume_cm3"}, {"mass_g", "volume_cm3"}),
          "fins": ({"count", "thickness_mm", "width_r_mm", "width_mm"}, set()),
          "membrane": ({"thickness_mm", "record"}, set()),
          "model": ({"matrix_poisson", "wrinkled_fraction", "hoop_smoothing_strain"},
@@ -65,6 +70,8 @@ class BellSpecimen:
     width_r_mm, width_mm : tuple of float
     membrane_thickness_mm : float
     membrane_record : Path          absolute path of the membrane's calibration record
+    hull_mass_g : float             rigid mass moving with the apex (free swimming)
+    hull_volume_cm3 : float or None its displaced volume (None: the swimmer is neutrally buoyant)
     matrix_poisson : float
     wrinkled_fraction : float
     hoop_smoothing_strain : float
@@ -82,6 +89,8 @@ class BellSpecimen:
     wrinkled_fraction: float = 0.1
     hoop_smoothing_strain: float = 2e-3
     source: str | None = None
+    hull_mass_g: float = 0.0
+    hull_volume_cm3: float | None = None
 
     def fill_fraction(self, r_m):
         """Fin fraction of the circumference at mid-surface radii ``r_m`` (m)."""
@@ -163,7 +172,11 @@ def bell_from_dict(data: Mapping[str, Any], base_dir: Path = Path("."), source: 
         if "wrinkled_fraction" in model else 0.1
     e0 = float(_number(model, "model", "hoop_smoothing_strain", lo=0.0, hi=0.1)) \
         if "hoop_smoothing_strain" in model else 2e-3
-    return BellSpecimen(name, int(count), h, rs, ws, tm, rec_path, nu0, fw, e0, source)
+    hull = _table(data, "hull")
+    hm = float(_number(hull, "hull", "mass_g", lo=0.0, lo_open=False)) if "mass_g" in hull else 0.0
+    hv = float(_number(hull, "hull", "volume_cm3", lo=0.0, lo_open=False)) if "volume_cm3" in hull else None
+    return replace(BellSpecimen(name, int(count), h, rs, ws, tm, rec_path, nu0, fw, e0, source),
+                   hull_mass_g=hm, hull_volume_cm3=hv)
 
 
 def load_bell_specimen(path) -> BellSpecimen:

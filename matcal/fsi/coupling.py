@@ -319,6 +319,8 @@ class MonolithicFSI:
             self._ib = None
             return
         self.body.check(self.motion, self.shape_derivative)
+        if self.pblocks and any(r.alpha for r in self.regions):
+            raise InputError("a free body with a mixed u-p solid and Rayleigh alpha damping is not implemented")
         self.body_state = BodyState(float(self.body.u0))
         self._cdofs = carried_dofs(self._bc, self.body.carried)
         moved = np.concatenate([self._bc[k] for k in self.body.carried])
@@ -413,12 +415,22 @@ class MonolithicFSI:
                 blocks = bl if blocks is None else tuple(a + b for a, b in zip(blocks, bl))
         return r, rp, blocks
 
-    def _solid_terms(self, v, vth, uth, jac: bool):
-        """Residual (and Newton block) of all solid regions, summed."""
+    def _solid_terms(self, v, vth, uth, jac: bool, U=None):
+        """Residual (and Newton block) of all solid regions, summed.
+
+        With a free body the mass-proportional damping acts on the velocity
+        relative to its frame (material damping cannot brake a rigid motion);
+        that U-dependence is left out of the Newton matrix (alpha theta dt
+        against 1 of the mass term).
+        """
         from ..solid.forms import point_fields as solid_fields
 
         th, dt, axi = self.theta, self.dt, self.axisymmetric
         r, A = np.zeros(self.nv), None
+        va = vth
+        if self._ib is not None:
+            va = vth.copy()
+            va[1::2] -= th * (self.body_state.U if U is None else U) + (1 - th) * self.body_state.U
         for reg in self.regions:
             E = reg.props.E
             fl = solid_fields(reg.law, reg.basis.interpolate(uth), None, reg.X, axi, False)
@@ -429,7 +441,7 @@ class MonolithicFSI:
             if reg.beta or jac:
                 Kmat = reg.forms.material_uu.assemble(reg.basis, **kw)
             if reg.alpha:
-                r += reg.alpha * (reg.mass @ vth)
+                r += reg.alpha * (reg.mass @ va)
             if reg.beta:
                 r += reg.beta * E * (Kmat @ vth)
             if jac:
@@ -469,7 +481,8 @@ class MonolithicFSI:
             if jac:
                 A = A + Ms[0]
         elif self.regions:
-            rs, As = self._solid_terms(v, vth, uth, jac)
+            rs, As = self._solid_terms(v, vth, uth, jac, U) if self._ib is not None else \
+                self._solid_terms(v, vth, uth, jac)
             R[: self.nv] += rs
             if jac:
                 A = A + As

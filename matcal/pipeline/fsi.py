@@ -44,7 +44,11 @@ def check_bell(record, margin_record=None, setup=None) -> dict:
     """
     from ..fsi.cases.bell import BellSetup, solids_from_records
 
-    return solids_from_records(record, margin_record, setup if setup is not None else BellSetup())
+    setup = setup if setup is not None else BellSetup()
+    if setup.swim:
+        from ..fsi.swim import hull_from_bell_file
+        hull_from_bell_file(setup.bell_file)  # a bad [hull] table fails here too
+    return solids_from_records(record, margin_record, setup)
 
 
 def run_fin(record, *, out_dir, cycles: float = 1, resolution="coarse", force: bool = False,
@@ -80,7 +84,8 @@ def run_fin(record, *, out_dir, cycles: float = 1, resolution="coarse", force: b
 
 
 def run_bell(record, *, out_dir, margin_record=None, cycles: float = 1, resolution="coarse",
-             force: bool = False, setup=None, progress=None, max_steps: int | None = None):
+             force: bool = False, setup=None, progress=None, max_steps: int | None = None,
+             swim: bool | None = None):
     """Run the bell case: centre material from ``record``, margin from ``margin_record``.
 
     Parameters
@@ -99,6 +104,9 @@ def run_bell(record, *, out_dir, margin_record=None, cycles: float = 1, resoluti
         ``progress(step_info, fz_N, margin_mm)`` after every step.
     max_steps : int, optional
         Stop after this many steps (short checks).
+    swim : bool, optional
+        Free swimming (overrides ``setup.swim``): also ``swim.csv`` and
+        ``swim.json``; the result's ``swim`` holds the summary.
 
     Returns
     -------
@@ -109,6 +117,8 @@ def run_bell(record, *, out_dir, margin_record=None, cycles: float = 1, resoluti
     margin = margin_record if margin_record is not None else bell.default_margin_calibration()
     record, margin = read_record(record), read_record(margin)     # read once per run
     setup = setup if setup is not None else bell.BellSetup()
+    if swim is not None:
+        setup = replace(setup, swim=bool(swim))
     check_bell(record, margin, setup)
     with StagedRun(out_dir, bell.OUTPUTS, force) as st:
         res = bell.run(record, cycles=cycles, resolution=resolution, out_dir=st.path, force=False,

@@ -54,7 +54,7 @@ RESOLUTIONS = {
 
 #: Files a run writes into its output directory.
 OUTPUTS = ("forces.csv", "margin.csv", "shape.csv", "remesh.csv", "margin.png", "bell.pvd", "vorticity.mp4",
-           "vtk", "frames")
+           "vtk", "frames", "swim.csv", "swim.json")
 
 #: Boundaries bounding the bell (the force on the body is summed over them).
 BODY = ("bell", "string", "apex")
@@ -90,6 +90,11 @@ class BellSetup:
         (and above ``guard``), the fluid is remeshed in the current
         configuration and the fields transferred (:mod:`matcal.fsi.remesh`);
         0 switches remeshing off (the guard then stops the run).
+    swim : bool
+        Free swimming: the apex and the string ride on one axial body degree
+        of freedom with the hull of the bell file (:mod:`matcal.fsi.swim`),
+        the tank mesh translating with it; writes ``swim.csv`` and
+        ``swim.json``. Remeshing is not available with it (the guard stops the run).
     """
 
     gait: Gait = Gait()
@@ -105,6 +110,7 @@ class BellSetup:
     bell_file: object = None
     attachment: str = "line"
     remesh_below: float = 0.3
+    swim: bool = False
 
 
 #: Solid laws of the bell (BellSetup.solid_law).
@@ -129,6 +135,7 @@ class BellResult:
     dt : float, s
     wall_s : (n,) ndarray           wall time per step
     out_dir : Path
+    swim : dict or None             the swimming summary (:func:`matcal.fsi.swim.swim_summary`)
     """
 
     t_s: np.ndarray
@@ -141,6 +148,7 @@ class BellResult:
     dt: float
     wall_s: np.ndarray
     out_dir: Path
+    swim: dict | None = None
 
 
 def default_margin_calibration() -> Path:
@@ -222,9 +230,14 @@ def build(solids: dict, resolution="coarse", setup: BellSetup = BellSetup()):
         raise InputError(f"bell string attachment must be one of {list(ATTACHMENTS)}, got {setup.attachment!r}")
     dt = gait.cycle_s / res["steps_per_cycle"]
     string = "string" if setup.attachment == "line" else "point:string"
+    body = None
+    if setup.swim:
+        from ..swim import hull_from_bell_file, swim_body
+        body = swim_body(tm, solids, hull_from_bell_file(setup.bell_file), setup.fluid.rho, setup.gravity,
+                         (string, "apex"))
     fsi = MonolithicFSI(tm, setup.fluid, solids, {string: pull, "apex": still, "walls": still},
                         dt=dt, theta=setup.theta, vscale=1e-4, guard=setup.guard, rtol=setup.rtol,
-                        axisymmetric=True, symmetry=("axis",))
+                        axisymmetric=True, symmetry=("axis",), body=body)
     return fsi, tm
 
 
@@ -371,8 +384,10 @@ class _Writers:
         self.shapes.append((fsi.t, xy))
         g = self.setup.geometry
         png = self.out / f"frames/vorticity_{k:04d}.png"
-        view = (1e3 * (g.radius + 0.045), 1e3 * (-g.height - 0.1), 1e3 * 0.04)
-        axisym_vorticity_png(png, fsi, view, title=f"t = {fsi.t:.3f} s")
+        dz = 1e3 * fsi.body_state.Z if fsi.body_state is not None else 0.0  # a swimmer: follow it
+        view = (1e3 * (g.radius + 0.045), 1e3 * (-g.height - 0.1) + dz, 1e3 * 0.04 + dz)
+        where = f", body z = {dz:+.2f} mm" if fsi.body_state is not None else ""
+        axisym_vorticity_png(png, fsi, view, title=f"t = {fsi.t:.3f} s{where}")
         self.frames.append(png)
 
     def close(self, t, margin_mm, string_mm):
@@ -405,7 +420,7 @@ def _step_or_remesh(fsi, k, n_steps, out, resolution, setup, writers, fz_scale):
     """
     from ..remesh import remesh
 
-    if setup.remesh_below > 0 and fsi.jmin < setup.remesh_below:
+    if setup.remesh_below > 0 and fsi.jmin < setup.remesh_below and fsi.body is None:
         new, rep = remesh(fsi, remesh_sizes(fsi, resolution, setup))
         fz_old = None
         try:
@@ -480,6 +495,7 @@ def run(calibration, cycles: float = 1, resolution="coarse", out_dir="bell-out",
     every = max(1, int(round(gait.cycle_s / fsi.dt / setup.frames_per_cycle)))
     out.mkdir(parents=True, exist_ok=True)
     wr = _Writers(out, fsi, tm, setup)
+    sw = _swim_series(out, fsi) if setup.swim else None
 
     def position(name):
         t = fsi.tmesh
@@ -496,6 +512,8 @@ def run(calibration, cycles: float = 1, resolution="coarse", out_dir="bell-out",
             d_mm, _ = string_motion(gait, info.t)
             margin, spt = position("A"), position("string")
             wr.row(info.t, f, d_mm, margin, spt, int(phase_of(gait, info.t)), info.jmin)
+            if sw is not None:
+                sw.row(fsi, f[1], 1e-3 * string_motion(gait, info.t)[1])
             ts.append(info.t)
             fz.append(f[1])
             margins.append(margin)
@@ -507,9 +525,38 @@ def run(calibration, cycles: float = 1, resolution="coarse", out_dir="bell-out",
                 progress(replace(info, step=k, n_steps=n_steps), f[1], margin)
     finally:
         wr.close(np.array(ts), np.array(margins).reshape(-1, 2), np.array(strings).reshape(-1, 2))
+        if sw is not None:
+            sw.csv.close()
+    summary = None
+    if sw is not None:
+        summary = _swim_summary(out, sw, tm, fsi, setup, np.array(margins).reshape(-1, 2),
+                                np.array(strings).reshape(-1, 2))
     return BellResult(np.array(ts), np.array(fz), np.array(margins).reshape(-1, 2),
                       np.array(strings).reshape(-1, 2), rest, fsi.n_dofs, len(ts), fsi.dt,
-                      np.array(walls), out)
+                      np.array(walls), out, summary)
+
+
+def _swim_series(out: Path, fsi):
+    from ..runner import CsvSeries
+    from ..swim import SWIM_COLUMNS, SwimSeries
+
+    string = "string" if "string" in fsi.motion_dofs else "point:string"
+    return SwimSeries(CsvSeries(out, {"swim.csv": SWIM_COLUMNS}), string)
+
+
+def _swim_summary(out: Path, sw, tm, fsi, setup: BellSetup, margins_mm, strings_mm) -> dict:
+    """The swimming figures (:func:`matcal.fsi.swim.swim_summary`), also written to ``swim.json``."""
+    import json
+
+    from ..swim import bell_mass_and_weight, swim_summary
+
+    m_bell, _ = bell_mass_and_weight(tm, {r.name: r.props for r in fsi.regions})
+    stroke = float(np.linalg.norm(strings_mm, axis=1).max()) if len(strings_mm) else 0.0
+    s = swim_summary(sw, setup.gait.cycle_s, 2 * setup.geometry.radius, m_bell + fsi.body.mass_kg,
+                     setup.fluid.nu, margins_mm[:, 0], stroke)
+    s.update(bell_mass_kg=m_bell, hull_mass_kg=fsi.body.mass_kg, hull_force_N=fsi.body.force_N)
+    (out / "swim.json").write_text(json.dumps(s, indent=2) + "\n")
+    return s
 
 
 #: Alias used by benchmarks/fsi.py and the brief's name.

@@ -1,0 +1,119 @@
+"""Free swimming of the bell (matcal.fsi.swim, ``matcal fsi bell --swim``).
+
+Truths: the swimmer's axial momentum (hull + meshed bell) changes only by the
+fluid force on the bell (neutral buoyancy; Rayleigh alpha acts on the velocity
+relative to the frame), integrated in the test from the fields; the position
+column is the time integral of the velocity column (theta rule); the summary's
+figures recomputed from swim.csv; the hull's force from the bell file.
+"""
+import csv
+import json
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from matcal.cli import main
+from matcal.errors import InputError
+from matcal.fsi.bellspec import bell_from_dict, default_bell_specimen
+from matcal.fsi.cases import bell
+from matcal.fsi.swim import Hull, bell_mass_and_weight, hull_from_bell_file, swim_body
+
+sys.path.insert(0, str(Path(__file__).parent))
+from test_fsi_bell import SMALL, SPECIMENS, TINY, _margin, _record  # noqa: E402
+
+SWIM = replace(SMALL, swim=True)
+
+
+@pytest.fixture(scope="module")
+def solids():
+    return bell.solids_from_records(_record(), _margin(), SWIM)
+
+
+def test_swimmer_momentum_changes_only_by_the_fluid_force(solids):
+    fsi, tm = bell.build(solids, TINY, SWIM)
+    bell.preload(fsi, SWIM.preload_steps)
+    m, th, s = fsi.body.mass_kg, fsi.theta, 2 * np.pi
+    ez = np.zeros(fsi.nv)
+    ez[1::2] = 1.0
+
+    def momentum():
+        return m * fsi.body_state.U + s * float(ez @ (fsi.Ms @ fsi.v))
+
+    P0, impulse, F = momentum(), 0.0, []
+    for _ in range(5):
+        v0, U0 = fsi.v.copy(), fsi.body_state.U
+        fsi.step()
+        vth = th * fsi.v + (1 - th) * v0
+        rel = vth - ez * (th * fsi.body_state.U + (1 - th) * U0)
+        damp = s * sum(r.alpha * float(ez @ (r.mass @ rel)) for r in fsi.regions)
+        f = fsi.force(list(bell.BODY))[1]
+        F.append(f)
+        impulse += fsi.dt * (f - damp)
+    P = momentum()
+    scale = fsi.dt * np.abs(F).sum()
+    assert fsi.body_state.U > 0 and P - P0 > 0.5 * scale  # the water's push moves it towards the apex
+    assert P - P0 == pytest.approx(impulse, abs=1e-3 * scale)  # measured 2.5e-7 of the scale (5 steps)
+
+
+def test_swim_run_writes_series_and_summary(tmp_path):
+    res = bell.run(_record(), cycles=1, resolution=TINY, out_dir=tmp_path, margin_calibration=_margin(),
+                   setup=SWIM, max_steps=4)
+    rows = list(csv.reader(open(tmp_path / "swim.csv")))
+    assert rows[0][:3] == ["t_s", "z_mm", "uz_mm_s"] and "thrust_N" in rows[0] and "string_power_W" in rows[0]
+    a = np.array(rows[1:], float)
+    assert a.shape == (4, len(rows[0])) and np.isfinite(a).all()
+    t, z, u = a[:, 0], a[:, 1], a[:, 2]
+    th = SWIM.theta
+    uu = np.concatenate([[0.0], u])
+    np.testing.assert_allclose(np.diff(np.concatenate([[0.0], z])), np.diff(np.concatenate([[0.0], t]))
+                               * (th * uu[1:] + (1 - th) * uu[:-1]), rtol=1e-6)
+    fz = np.array([r[1] for r in list(csv.reader(open(tmp_path / "forces.csv")))[1:]], float)
+    np.testing.assert_allclose(a[:, rows[0].index("thrust_N")], fz, rtol=1e-5)
+    s = json.loads((tmp_path / "swim.json").read_text())
+    assert s.keys() == res.swim.keys()
+    assert all(s[k] == pytest.approx(res.swim[k]) for k in s if isinstance(s[k], float))
+    assert s["distance_m"] == pytest.approx(1e-3 * z[-1], rel=1e-5) and s["distance_m"] > 0
+    assert s["cycles"] == pytest.approx(4 / 60)
+    assert s["mean_speed_m_s"] == pytest.approx(1e-3 * z[-1] / t[-1], rel=1e-5)
+    work = a[-1, rows[0].index("work_J")]
+    assert work > 0 and s["input_work_J"] == pytest.approx(work, rel=1e-5)
+    assert s["cost_of_transport_J_kg_m"] == pytest.approx(work / (s["mass_kg"] * s["distance_m"]), rel=1e-5)
+    assert s["hull_mass_kg"] == pytest.approx(0.1) and s["bell_mass_kg"] > 0
+    assert "NaN" not in (tmp_path / "swim.json").read_text()
+
+
+def test_hull_from_the_bell_file_and_neutral_buoyancy(solids):
+    assert hull_from_bell_file() == Hull(0.1, None)
+    tm = bell.build(solids, TINY, SMALL)[1]
+    m_bell, w_bell = bell_mass_and_weight(tm, solids)
+    assert m_bell > 0 and w_bell < 0  # the bell alone is heavier than water
+    neutral = swim_body(tm, solids, Hull(0.1, None), 1000.0, 9.81, ("string", "apex"))
+    assert neutral.force_N == pytest.approx(-w_bell) and neutral.mass_kg == 0.1
+    floaty = swim_body(tm, solids, Hull(0.1, 150e-6), 1000.0, 9.81, ("string", "apex"))
+    assert floaty.force_N == pytest.approx((150e-6 * 1000.0 - 0.1) * 9.81)
+
+
+@pytest.mark.parametrize("hull, word", [({"mass_g": -1.0}, "hull.mass_g"), ({"mass": 1.0}, "unknown key 'hull.mass'"),
+                                        ({"volume_cm3": "big"}, "hull.volume_cm3")])
+def test_bad_hull_table_is_refused(hull, word):
+    import tomllib
+    data = tomllib.loads((SPECIMENS / "bell.toml").read_text())
+    data["hull"] = hull
+    with pytest.raises(InputError, match=word.replace(".", r"\.")):
+        bell_from_dict(data, SPECIMENS)
+    assert default_bell_specimen().hull_mass_g == 100.0
+
+
+def test_cli_swim_bad_hull_one_line(tmp_path, capsys):
+    good, bad = tmp_path / "good.json", tmp_path / "bell.toml"
+    good.write_text(json.dumps(_record()))
+    text = (SPECIMENS / "bell.toml").read_text().replace("mass_g = 100.0", "mass_g = -5.0")
+    bad.write_text(text.replace('"../../calibrations', f'"{SPECIMENS.parent.parent}/calibrations'))
+    code = main(["fsi", "bell", "--swim", "--solid-law", "isotropic", "--calibration", str(good),
+                 "--bell-file", str(bad), "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "hull.mass_g" in err[0]
+    assert not (tmp_path / "o").exists()
