@@ -19,6 +19,7 @@ from matcal.cli import main
 from matcal.errors import InputError
 from matcal.fsi.bellspec import bell_from_dict, default_bell_specimen
 from matcal.fsi.cases import bell
+from matcal.fsi.gait import Gait, string_motion
 from matcal.fsi.swim import Hull, bell_mass_and_weight, hull_from_bell_file, swim_body
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -117,3 +118,48 @@ def test_cli_swim_bad_hull_one_line(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "hull.mass_g" in err[0]
     assert not (tmp_path / "o").exists()
+
+
+STILL = Gait(stroke_mm=0.0, theta_f_deg=float(np.degrees(np.arctan(35.4 / 63.55))))  # string never moves
+
+
+@pytest.mark.parametrize("extra_g, u0", [(0.0, 0.0), (10.0, 0.0), (None, 0.02)])
+def test_string_held_still(solids, extra_g, u0):
+    """String at rest relative to the hull. Neutral swimmer at rest: stays at rest (the hull's
+    buoyancy balances the bell's net weight, 2 pi included). 10 g of extra hull mass: sinks.
+    Towed (a 1e4 kg hull launched at 20 mm/s, i.e. moved at constant speed): the string does no
+    work, while the hull's push on the bell (U times the holders' reaction) does."""
+    setup = replace(SWIM, gait=STILL)
+    fsi, tm = bell.build(solids, TINY, setup)
+    _, w_bell = bell_mass_and_weight(tm, solids)
+    hull = Hull(0.1 if extra_g is not None else 1e4, None)
+    body = swim_body(tm, solids, hull, 1000.0, setup.gravity, ("string", "apex"))
+    if extra_g:
+        body = replace(body, mass_kg=body.mass_kg + 1e-3 * extra_g, force_N=body.force_N - 1e-3 * extra_g * 9.81)
+    if u0:
+        body = replace(body, u0=u0)
+    fsi = replace_body(fsi, body)
+    bell.preload(fsi, setup.preload_steps)
+    work, tow = 0.0, 0.0
+    for _ in range(3):
+        fsi.step()
+        v_rel = 1e-3 * string_motion(STILL, fsi.t)[1]
+        work += fsi.dt * float(np.dot(fsi.reaction("string"), v_rel))
+        tow += fsi.dt * fsi.body_state.U * (fsi.reaction("string")[1] + fsi.reaction("apex")[1])
+    U = fsi.body_state.U
+    assert work == 0.0
+    if extra_g == 0.0:
+        assert abs(U) < 1e-9 and abs(fsi.body_state.Z) < 1e-11  # measured: U = -6e-17 m/s
+    elif extra_g:
+        assert U < -1e-4  # sinking (measured -9.0 mm/s after 3 steps)
+    else:
+        assert U == pytest.approx(u0, rel=1e-4)
+        assert abs(tow) > 1e-6  # the hull pushes the bell through the water (measured 4.0e-4 J in 3 steps, mostly the start)
+
+
+def replace_body(fsi, body):
+    """The same solver rebuilt with another body."""
+    from matcal.fsi.coupling import MonolithicFSI
+    kw = {k: getattr(fsi, k) for k in ("dt", "theta", "vscale", "guard", "rtol", "axisymmetric", "symmetry")}
+    solids = {r.name: r.props for r in fsi.regions}
+    return MonolithicFSI(fsi.tmesh, fsi.fluid, solids, fsi.motion, body=body, **kw)
