@@ -163,3 +163,27 @@ def replace_body(fsi, body):
     kw = {k: getattr(fsi, k) for k in ("dt", "theta", "vscale", "guard", "rtol", "axisymmetric", "symmetry")}
     solids = {r.name: r.props for r in fsi.regions}
     return MonolithicFSI(fsi.tmesh, fsi.fluid, solids, fsi.motion, body=body, **kw)
+
+
+def test_cli_swim_passes_the_flag_and_prints_the_summary(monkeypatch, tmp_path, capsys):
+    import matcal.pipeline as pl
+    from types import SimpleNamespace
+    calls = []
+    summary = {"cycles": 1.0, "period_s": 1.5, "distance_m": 0.0042, "distance_per_cycle_diameters": 0.02,
+               "mean_speed_m_s": 0.0028, "peak_speed_m_s": 0.03, "reynolds": 588.0,
+               "input_work_per_cycle_J": 0.031, "cost_of_transport_J_kg_m": 33.0, "mass_kg": 0.22,
+               "strouhal_margin": 4.1, "strouhal_stroke": 1.9}
+
+    def fake(record, *, out_dir, cycles, progress, setup, **kw):
+        calls.append(setup)
+        return SimpleNamespace(n_steps=3, n_dofs=100, wall_s=np.ones(3), out_dir=out_dir, swim=summary)
+
+    monkeypatch.setattr(pl, "run_bell", fake)
+    cal = SPECIMENS.parent.parent / "calibrations/moldstar30/damping/calibration.json"
+    assert main(["fsi", "bell", "--swim", "--calibration", str(cal), "--cycles", "1", "--out", str(tmp_path)]) == 0
+    assert calls[0].swim is True
+    out = capsys.readouterr().out
+    assert "+0.0200 bell diameters per cycle" in out and "33 J/(kg m)" in out and "+2.800 mm/s" in out
+    summary["cost_of_transport_J_kg_m"] = None
+    main(["fsi", "bell", "--swim", "--calibration", str(cal), "--cycles", "1", "--out", str(tmp_path)])
+    assert "n/a (the swimmer did not advance)" in capsys.readouterr().out
