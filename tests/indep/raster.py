@@ -55,7 +55,20 @@ class Curve:
 
 
 def _interp(s, curve: Curve, arr):
-    return np.column_stack([np.interp(s, curve.s, arr[:, k]) for k in range(arr.shape[1])])
+    """Linear interpolation of the rows of ``arr`` (m, k) at arc lengths s (n,) -> (n, k).
+
+    The grid of :meth:`Curve.with_root` is uniform but for a shorter or longer
+    last step, so the interval index comes from one division (exact: the
+    index is clipped to the last interval, whose own length is used).
+    """
+    S = curve.s
+    ds = S[1] - S[0]
+    i = np.clip(((s - S[0]) / ds).astype(np.int64), 0, len(S) - 2)
+    if not np.allclose(np.diff(S[:-1]), ds, rtol=1e-9, atol=1e-12) or S[-1] - S[-2] > 1.5 * ds:
+        i = np.clip(np.searchsorted(S, s, side="right") - 1, 0, len(S) - 2)
+    f = ((s - S[i]) / (S[i + 1] - S[i]))[:, None]
+    f = np.clip(f, 0.0, 1.0)
+    return arr[i] * (1 - f) + arr[i + 1] * f
 
 
 def foot_points(p, curve: Curve, s0=None, iters: int = 3):
@@ -69,12 +82,13 @@ def foot_points(p, curve: Curve, s0=None, iters: int = 3):
         s = curve.s[idx].astype(float)
     else:
         s = np.clip(np.asarray(s0, float), curve.s[0], curve.s[-1])
-    tt = curve.t
+    ct = np.hstack([curve.c, curve.t])
     for _ in range(iters):
-        c, t = _interp(s, curve, curve.c), _interp(s, curve, tt)
-        s_raw = s + np.sum((p - c) * t, axis=1)
+        q = _interp(s, curve, ct)
+        s_raw = s + np.einsum("ij,ij->i", p - q[:, :2], q[:, 2:])
         s = np.clip(s_raw, curve.s[0], curve.s[-1])
-    c, t = _interp(s, curve, curve.c), _interp(s, curve, tt)
+    q = _interp(s, curve, ct)
+    c, t = q[:, :2], q[:, 2:]
     r = p - c
     s_raw = s + np.sum(r * t, axis=1)
     d = t[:, 0] * r[:, 1] - t[:, 1] * r[:, 0]
@@ -105,16 +119,18 @@ def line_cover(d, centre, width, sigma, travel=None):
 
 
 def band_sample(p, curve: Curve, half_thickness: float, sigma: float, s0=None,
-                travel_n=None, travel_t_end: float = 0.0):
+                travel_n=None, travel_t_end: float = 0.0, iters: int | None = None):
     """Coverage (n,) of the strip band at lab points p (n, 2), plus what shading needs.
 
     Returns (cov, s, d, travel at s or None, indices of the pixels near the
     band, tip-end factor, arc length continued past the ends).
 
     ``travel_n`` (m,) normal travel during the exposure along the curve (mm),
-    ``travel_t_end`` the tip's travel along its tangent (mm).
+    ``travel_t_end`` the tip's travel along its tangent (mm); ``iters`` Newton
+    steps of the foot points (default 3 from a k-d tree start, 2 warm).
     """
-    s, s_raw, d = foot_points(p, curve, s0, iters=3 if s0 is None else 2)
+    iters = iters or (3 if s0 is None else 2)
+    s, s_raw, d = foot_points(p, curve, s0, iters=iters)
     tn = None if travel_n is None else np.interp(s, curve.s, travel_n)
     reach = half_thickness + 6 * sigma + (0.0 if tn is None else 0.5 * np.abs(tn))
     near = np.flatnonzero(np.abs(d) < reach)

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+from scipy.spatial import cKDTree
 
 from .camera import Camera, make_camera
 from .looks import STRIP_COLOURS, Look, clamp_layer, illumination, paper_image
@@ -80,24 +81,74 @@ class Stage:
     clamp_col: np.ndarray
     sigma_mm: float
     half_thickness: float
-    _buf: np.ndarray | None = None
+    _buf: np.ndarray | None = None          # the frame (reused)
+    _draw: np.ndarray | None = None         # ROI-sized scratch for the band polyline
+    _px: np.ndarray | None = None           # flat ROI index of each work pixel
+    _index: np.ndarray | None = None        # flat ROI index -> work pixel (-1: none)
+    _bg: np.ndarray | None = None           # (n, 3) paper at the work pixels
+    _il: np.ndarray | None = None           # (n, 1) illumination at the work pixels
+    _static: np.ndarray | None = None       # (n, 3) paper + clamp, no strip
+    _flat: np.ndarray | None = None         # flat frame index of each work pixel
+    _last: np.ndarray | None = None         # work pixels the previous frame drew the strip on
+    _mmpp_min: float = 0.0                  # smallest plausible strip-plane scale, mm/px
 
-    def frame(self, curve: Curve, s0=None, travel_n=None, travel_t_end=0.0):
-        """Linear float32 frame (h, w, 3) and the foot points (next frame's warm start).
+    def frame(self, curve: Curve, state=None, travel_n=None, travel_t_end=0.0):
+        """Linear float32 frame (h, w, 3) and the foot-point state (next frame's warm start).
 
-        The frame is a buffer reused by the next call (only the ROI changes).
+        Only the pixels of the work mask within reach of this frame's band
+        (a thick polyline of the projected mid-line, conservative in width)
+        get foot points and coverage; every other work pixel shows the static
+        paper + clamp, which is exactly what the full computation gives there
+        (coverage 0 beyond the reach). Foot points are warm-started from the
+        previous frame where a pixel was already near the band, else from a
+        k-d tree. The frame is a buffer reused by the next call.
         """
-        look = self.look
-        cov, s, d, tn, near, end, s_raw = band_sample(
-            self.lab, curve, self.half_thickness, self.sigma_mm, s0, travel_n, travel_t_end)
         y0, y1, x0, x1 = self.roi
         if self._buf is None:
-            self._buf = self.paper.copy()
-        img = self._buf
-        img[y0:y1, x0:x1] = self.paper[y0:y1, x0:x1]
-        bg = img[y0:y1, x0:x1].reshape(-1, 3)[self.mask]
-        il = self.illum[y0:y1, x0:x1].reshape(-1, 1)[self.mask]
-        bgr, alpha = STRIP_COLOURS[look.strip]
+            self._init()
+        sub = self._near_band(curve, travel_n, travel_t_end)
+        s_full, valid = state if state is not None else (np.zeros(len(self.lab)),
+                                                         np.zeros(len(self.lab), bool))
+        s0 = s_full[sub]
+        fresh = ~valid[sub]
+        if fresh.any():
+            _, idx = cKDTree(curve.c).query(self.lab[sub][fresh])
+            s0[fresh] = curve.s[idx]
+        band = band_sample(self.lab[sub], curve, self.half_thickness, self.sigma_mm, s0,
+                           None if travel_n is None else travel_n, travel_t_end, iters=3)
+        out = self._composite(sub, band, curve, travel_t_end)
+        flat = self._buf.reshape(-1, 3)
+        flat[self._flat[self._last]] = self._static[self._last]
+        flat[self._flat[sub]] = out
+        self._last = sub
+        s_new, v_new = s_full.copy(), np.zeros(len(self.lab), bool)
+        s_new[sub], v_new[sub] = band[1], True
+        return self._buf, (s_new, v_new)
+
+    def _init(self):
+        """Frame buffer, pixel index maps and the static (strip-free) work pixels."""
+        y0, y1, x0, x1 = self.roi
+        self._buf = self.paper.copy()
+        self._px = np.flatnonzero(self.mask)
+        self._index = np.full((y1 - y0) * (x1 - x0), -1, np.int64)
+        self._index[self._px] = np.arange(len(self._px))
+        self._bg = self.paper[y0:y1, x0:x1].reshape(-1, 3)[self._px].astype(float)
+        self._il = self.illum[y0:y1, x0:x1].reshape(-1)[self._px][:, None]
+        cc = self.clamp_cov[:, None]
+        self._static = (self._bg * (1 - cc) + cc * self.clamp_col * self._il).astype(np.float32)
+        w = self.paper.shape[1]
+        rr, cc_ = np.divmod(self._px, x1 - x0)
+        self._flat = (y0 + rr) * w + (x0 + cc_)
+        self._buf.reshape(-1, 3)[self._flat] = self._static
+        self._last = np.zeros(0, np.int64)
+        # lens distortion and tilt change the scale across the view by < 15 %
+        self._mmpp_min = self.camera.mm_per_px(self.layout.plane_z) / 1.15
+
+    def _composite(self, sub, band, curve, travel_t_end=0.0):
+        """Strip over paper, then clamp over both, at the work pixels ``sub`` ((n, 3) linear)."""
+        cov, s, d, tn, near, end, s_raw = band
+        bg, il = self._bg[sub], self._il[sub]
+        bgr, alpha = STRIP_COLOURS[self.look.strip]
         col = np.array(bgr, float) * il
         a = self.half_thickness
         if alpha < 1:
@@ -115,12 +166,35 @@ class Stage:
         else:
             shade = 1 + 0.06 * np.clip(1 - (d / a) ** 2, 0, 1)
             out = bg * (1 - cov[:, None]) + cov[:, None] * col * shade[:, None]
-        cc = self.clamp_cov[:, None]
-        out = out * (1 - cc) + cc * self.clamp_col * il
-        win = img[y0:y1, x0:x1].reshape(-1, 3)
-        win[self.mask] = out.astype(np.float32)
-        img[y0:y1, x0:x1] = win.reshape(y1 - y0, x1 - x0, 3)
-        return img, s
+        cc = self.clamp_cov[sub][:, None]
+        return out * (1 - cc) + cc * self.clamp_col[sub] * il
+
+    def _near_band(self, curve: Curve, travel_n, travel_t_end) -> np.ndarray:
+        """Indices (into the work pixels) of those that may see this frame's band.
+
+        A polyline of the mid-line, continued past the tip by the reach, drawn
+        with a width of twice the reach (half-thickness + 6 PSF sigma + half the
+        blur travel) at 1.15x the central scale of the view plus 3 px: a
+        superset of the pixels the coverage can reach.
+        """
+        y0, y1, x0, x1 = self.roi
+        trav = 0.0 if travel_n is None else 0.5 * float(np.max(np.abs(travel_n)))
+        reach = self.half_thickness + 6 * self.sigma_mm + trav + abs(travel_t_end)
+        t_end = curve.c[-1] - curve.c[-2]
+        t_end = t_end / np.linalg.norm(t_end)
+        pts = np.vstack([curve.c, curve.c[-1] + reach * t_end])
+        lay, z = self.layout, self.layout.plane_z
+        px = self.camera.project(np.column_stack([lay.lab_to_world(pts),
+                                                  np.full(len(pts), z)]))
+        half_px = int(np.ceil(reach / self._mmpp_min)) + 3
+        if self._draw is None:
+            self._draw = np.zeros((y1 - y0, x1 - x0), np.uint8)
+        m = self._draw
+        m[:] = 0
+        cv2.polylines(m, [np.round((px - [x0, y0]) * 16).astype(np.int32)], False, 1,
+                      2 * half_px + 1, cv2.LINE_8, 4)
+        idx = self._index[np.flatnonzero(m.ravel())]
+        return idx[idx >= 0]
 
 
 def make_stage(look: Look, test: str, clamp_side: str, curves_lab, thickness_mm: float,
@@ -214,6 +288,7 @@ class Sensor:
     def __init__(self, look: Look, rng, paper: np.ndarray, roi=None):
         w, h = look.size
         self.look, self.rng, self.roi = look, rng, roi
+        self._tmp = None
         self.pool = rng.standard_normal((h + 61, w + 61, 3), dtype=np.float32)
         self.sd = self._sd(paper)
 
@@ -229,7 +304,10 @@ class Sensor:
         else:
             self.sd = self._sd(lin)
         oy, ox = (int(v) for v in self.rng.integers(0, 61, 2))
-        noisy = lin + self.sd * self.pool[oy:oy + h, ox:ox + w]
+        if self._tmp is None or self._tmp.shape != lin.shape:
+            self._tmp = np.empty(lin.shape, np.float32)
+        noisy = np.multiply(self.sd, self.pool[oy:oy + h, ox:ox + w], out=self._tmp)
+        noisy += lin
         np.maximum(noisy, 0, out=noisy)
         return cv2.convertScaleAbs(noisy)
 
