@@ -5,7 +5,8 @@
     python benchmarks/diagnose.py --cost     # only the cost ratio
     python benchmarks/diagnose.py --alarms   # only the false-alarm rates (20 seeds each)
     python benchmarks/diagnose.py --effects  # the injected-effect table
-    python benchmarks/diagnose.py --summarise DIR   # matrix of a run's finished cases
+    python benchmarks/diagnose.py --summarise DIR [--share FILE]   # matrix of a run's
+        # finished cases; --share also writes the failure list (FILE.json, FILE.txt)
     python benchmarks/diagnose.py --independent [--cases N] [--seed S] [--jobs 2] [--out DIR]
         # confusion matrix on scenes of the independent generator (tests/indep):
         # N cases per vocabulary effect, N clean sag + N clean decay, N/3 per
@@ -205,6 +206,10 @@ def independent(n_cases=30, seed=0, jobs=2, out=None, looks="supported"):
     work.mkdir(exist_ok=True)
     print(f"== independent scenes: {len(cases)} cases, seed {seed}, {jobs} job(s), "
           f"looks {looks} ==", flush=True)
+    meta = {"seed": seed, "cases_per_effect": n_cases, "jobs": jobs, "looks": looks,
+            "cases_planned": len(cases), "commit": _commit(),
+            "command": " ".join(sys.argv), "started_utc": _utc()}
+    (out / "meta.json").write_text(json.dumps(meta, indent=1))
     t0 = time.perf_counter()
     rows = []
     jobs_args = [(c, str(work), looks == "supported") for c in cases]
@@ -218,9 +223,66 @@ def independent(n_cases=30, seed=0, jobs=2, out=None, looks="supported"):
                   + (f" ({row['error']})" if row.get("error") else "")
                   + f"  {row['seconds']:.0f} s, elapsed {time.perf_counter() - t0:.0f} s",
                   flush=True)
-    return _write_summary(rows, out, {"seed": seed, "cases_per_effect": n_cases, "jobs": jobs,
-                                      "looks": looks, "wall_s": time.perf_counter() - t0,
-                                      "cases_planned": len(cases)})
+    return _write_summary(rows, out, dict(meta, wall_s=time.perf_counter() - t0))
+
+
+def _commit() -> str | None:
+    import subprocess
+    try:
+        return subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"],
+                              capture_output=True, text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return None
+
+
+def _utc() -> str:
+    return time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime())
+
+
+def share_failures(rows, path, meta):
+    """The failure list for the engineers of the diagnosis and the tracker: FILE.json + FILE.txt."""
+    import json
+
+    from indep.scoring import failure_list
+
+    fails = failure_list(sorted(rows, key=lambda r: r["id"]))
+    head = (f"matcal independent confusion matrix: failing cases ({len(fails)} of {len(rows)} "
+            f"finished). Code: commit {meta.get('commit')} (benchmarks/diagnose.py, tests/indep); "
+            f"run started {meta.get('started_utc')}; command: {meta.get('command')}; written "
+            f"{_utc()}. Reproduce one case: python -c \"import sys; sys.path.insert(0,'tests'); "
+            f"from indep.confusion import case_list, run_case; c={{x[0]: x for x in "
+            f"case_list({meta.get('cases_per_effect')}, {meta.get('seed')})}}; "
+            f"print(run_case(c['<id>'], keep_media=True))\"")
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps({"header": head, "meta": meta, "failures": fails}, indent=1))
+    tmp.replace(path.with_suffix(".json"))
+    lines = [head, ""]
+    for f in fails:
+        named = ", ".join(f"{e['name']} {e['value']:.4g} ({e['confidence']})" for e in f["named"]
+                          if e.get("value") is not None) or "nothing"
+        val = "" if f["injected_value"] is None else f" {f['injected_value']:.4g} {f['unit']}"
+        extra = []
+        for key in ("ambiguous", "below_noise_floor", "record_out_of_range", "out_of_range_named"):
+            if f[key]:
+                extra.append(f"{key}={json.dumps(f[key])}")
+        if f["unexplained"]:
+            extra.append("unexplained")
+        err = [x for x in (f["E_err_before_after"], f["zeta_err_before_after"]) if x[1] is not None]
+        if err:
+            extra.append("err before/after " + " -> ".join(f"{100 * v:+.1f} %" if v is not None
+                                                          else "?" for v in err[0]))
+        lk = f["look"]
+        lines.append(f"{f['id']} [{f['verdict']}] injected {f['injected']}{val}; named {named}"
+                     + (f"; {'; '.join(extra)}" if extra else "")
+                     + (f"; ERROR ({f['stage']}): {f['error']}" if f["error"] else "")
+                     + f"; look {lk['strip']} {lk['material']} {lk['clamp']} {lk['size']} "
+                       f"{lk['codec']} ink {lk['grid_ink']}")
+    tmp = path.with_suffix(".txt.tmp")
+    tmp.write_text("\n".join(lines) + "\n")
+    tmp.replace(path.with_suffix(".txt"))
+    print(f"failure list: {path.with_suffix('.txt')} ({len(fails)} cases)")
 
 
 def _write_summary(rows, out, meta):
@@ -248,13 +310,17 @@ def _write_summary(rows, out, meta):
     return summary
 
 
-def summarise_run(out):
-    """Re-summarise DIR/cases.jsonl (e.g. of a run stopped early)."""
+def summarise_run(out, share=None):
+    """Re-summarise DIR/cases.jsonl (e.g. of a run stopped early); optionally share failures."""
     import json
     out = Path(out)
     rows = [json.loads(line) for line in open(out / "cases.jsonl") if line.strip()]
+    meta = json.loads((out / "meta.json").read_text()) if (out / "meta.json").exists() else {}
     print(f"== {len(rows)} finished cases in {out / 'cases.jsonl'} ==")
-    return _write_summary(rows, out, {"partial": True})
+    summary = _write_summary(rows, out, dict(meta, partial=True, cases_finished=len(rows)))
+    if share:
+        share_failures(rows, share, meta)
+    return summary
 
 
 def main():
@@ -266,6 +332,8 @@ def main():
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--out", default=None)
+    ap.add_argument("--share", default=None, metavar="FILE",
+                    help="--summarise: also write the failure list to FILE.json / FILE.txt")
     ap.add_argument("--looks", choices=("supported", "all"), default="supported",
                     help="--independent: looks within matcal's filming guide, or all looks")
     ap.add_argument("--effects", action="store_true")
@@ -274,7 +342,7 @@ def main():
     ap.add_argument("--alarms", action="store_true")
     a = ap.parse_args()
     if a.summarise:
-        summarise_run(a.summarise)
+        summarise_run(a.summarise, a.share)
         return
     if a.independent:
         independent(a.cases, a.seed, a.jobs, a.out, a.looks)

@@ -134,3 +134,49 @@ def test_grid_scale_within_matcal_claimed_uncertainty(seed):
     cam = calibrate_grid(img, pitch_mm=1.0)
     err = cam.mm_per_px / truth["mm_per_px_paper"] - 1
     assert abs(err) < 3 * cam.mm_per_px_std / cam.mm_per_px, (err, look)
+
+
+def _full_frame(stage, curve, travel_n, travel_t_end):
+    """The same frame with foot points and coverage at every work pixel (no band cull)."""
+    from indep.raster import band_sample
+    y0, y1, x0, x1 = stage.roi
+    img = stage.paper.copy()
+    band = band_sample(stage.lab, curve, stage.half_thickness, stage.sigma_mm, None,
+                       travel_n, travel_t_end)
+    out = stage._composite(np.arange(len(stage.lab)), band, curve, travel_t_end)
+    win = img[y0:y1, x0:x1].reshape(-1, 3)
+    win[stage.mask] = out
+    img[y0:y1, x0:x1] = win.reshape(y1 - y0, x1 - x0, 3)
+    return img
+
+
+@pytest.mark.parametrize("strip", ["blue", "white_translucent"])
+def test_band_culled_frames_equal_the_full_computation(decay_spec, strip):
+    """Drawing only the pixels near each frame's band (warm-started foot points) gives
+    the frame the full distance field gives, through a swing with motion blur."""
+    from indep.raster import Curve
+    from indep.scene import make_stage
+    rng = np.random.default_rng(5)
+    spec = decay_spec
+    mot = DecayMotion(spec, 1.0e6, zeta1=0.01, release_mm=8.0, duration_s=1.0)
+    T1 = 1.0 / mot.f_hz[0]
+    probe = [mot.centerline(t) for t in np.linspace(0, T1, 9)]
+    look = random_look(rng, video=True, strip=strip, size=(1280, 720))
+    st = make_stage(look, "decay", "top", probe, spec.geometry.thickness_mm,
+                    spec.geometry.clamp_mm, rng, hull=True)
+    state, h = None, 0.5e-3
+    for t in np.linspace(0.0, T1, 7):
+        c = mot.centerline(t)
+        cv = Curve.with_root(mot.s_mm, c, spec.geometry.clamp_mm + 2.0)
+        vel = (mot.centerline(t + h) - mot.centerline(t - h)) / (2 * h)
+        tan = np.gradient(c, axis=0)
+        tan /= np.linalg.norm(tan, axis=1, keepdims=True)
+        vn = np.interp(cv.s, mot.s_mm, tan[:, 0] * vel[:, 1] - tan[:, 1] * vel[:, 0],
+                       left=0.0) * look.shutter_s
+        vt = float(vel[-1] @ tan[-1]) * look.shutter_s
+        fast, state = st.frame(cv, state, vn, vt)
+        full = _full_frame(st, cv, vn, vt)
+        assert np.abs(fast - full).max() < 1e-3 * full.max()
+        y0, y1, x0, x1 = st.roi
+        strip = np.abs(fast[y0:y1, x0:x1].reshape(-1, 3)[st.mask] - st._static).max(axis=1)
+        assert (strip > 5.0).sum() > 1000                 # the strip is drawn

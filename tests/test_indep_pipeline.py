@@ -88,3 +88,54 @@ def test_gappy_tracked_trace_gives_a_clear_error():
     d = np.loadtxt(DATA / "indep_gappy_decay_trace.csv", delimiter=",", skiprows=1)
     with pytest.raises(InputError, match="not a decay"):
         analyse_trace(d[:, 0], d[:, 1], kind="displacement", unit="mm")
+
+
+def _row(injected, test="sag", named=(), **kw):
+    row = {"id": f"{injected}-{test}-000", "injected": injected, "test": test,
+           "named": list(named), "effects": [{"name": n, "value": 1.0, "confidence": "high"}
+                                             for n in named],
+           "ambiguous": [], "below_noise_floor": [], "record_out_of_range": [],
+           "unexplained": False, "out_of_range": [], "error": None, "error_kind": None}
+    row.update(kw)
+    from indep.pipeline import outcome
+    row.setdefault("outcome", "failed" if row["error"] else outcome(row))
+    return row
+
+
+@pytest.mark.parametrize("row,expected", [
+    (_row("parallax", named=["parallax"]), "right"),
+    (_row("parallax", named=["parallax", "gravity_tilt"]), "right_plus_other"),
+    (_row("parallax", named=["clamp_rotation"]), "wrong"),
+    (_row("clamp_rotation", ambiguous=[{"names": ["clamp_rotation", "gravity_tilt"]}],
+          look_alike_pairs=[["clamp_rotation", "gravity_tilt"]]), "ambiguous_lookalike"),
+    (_row("clamp_rotation", ambiguous=[{"names": ["clamp_rotation", "gravity_tilt"]}],
+          look_alike_pairs=[["parallax", "gravity_tilt"]]), "ambiguous_separable"),
+    (_row("air_drag", "decay", ambiguous=[{"names": ["air_drag", "coulomb_friction"]}]),
+     "ambiguous_separable"),
+    (_row("parallax", below_noise_floor=[{"name": "parallax"}]), "below_noise_floor"),
+    (_row("parallax", below_noise_floor=[{"name": "gravity_tilt"}]), "none"),
+    (_row("gravity_tilt", unexplained=True), "unexplained"),
+    (_row("clean", named=["parallax"]), "false_alarm"),
+    (_row("clean", below_noise_floor=[{"name": "parallax"}]), "clean_ok"),
+    (_row("thickness_taper", named=["initial_curvature"]), "oov_named"),
+    (_row("clamp_rotation", error="MeasurementError: clamp edge not found",
+          error_kind="MeasurementError"), "tracker_failure"),
+    (_row("clamp_rotation", error="ValueError: x", error_kind="ValueError"), "error"),
+])
+def test_verdict_counts_only_the_injected_name_or_a_lookalike_ambiguity(row, expected):
+    from indep.scoring import verdict
+    assert verdict(row) == expected
+
+
+def test_summary_rates_keep_below_floor_and_failures_apart():
+    from indep.scoring import summarise
+    rows = [_row("parallax", named=["parallax"]),
+            _row("parallax", below_noise_floor=[{"name": "parallax"}]),
+            _row("parallax", error="MeasurementError: tip lost", error_kind="MeasurementError"),
+            _row("clean", named=["creep"]), _row("clean"), _row("clean", "decay")]
+    s = summarise(rows)
+    assert s["named_right"] == (1, 2)
+    assert s["named_right_incl_failures"] == (1, 3)
+    assert s["below_noise_floor_injected"] == (1, 2)
+    assert s["n_tracker_failures"] == 1 and s["n_errors"] == 0
+    assert s["false_alarms"] == (1, 3)

@@ -20,6 +20,10 @@ def _diag_block(rec) -> dict:
                                                 "delta_bic", "stderr")}
                         for e in dg.get("effects", [])],
             "ambiguous": dg.get("ambiguous"),
+            "below_noise_floor": [{k: b.get(k) for k in ("name", "explained_rms", "noise_floor")}
+                                  for b in dg.get("below_noise_floor") or []],
+            "record_out_of_range": [{k: o.get(k) for k in ("name", "value", "unit", "range")}
+                                    for o in dg.get("out_of_range") or []],
             "unexplained": bool(dg.get("unexplained_structure")),
             "summary": dg.get("summary"),
             "rms_before_mm": (dg.get("before") or {}).get("residual_rms_mm"),
@@ -64,9 +68,12 @@ def _num(v):
 
 
 def outcome(result: dict) -> str:
-    """One word for the confusion matrix: the named effect, "ambiguous", "unexplained" or "none".
+    """One word for the confusion matrix: the named effect(s), "ambiguous", "unexplained",
+    "below_noise_floor" or "none", in that order of precedence.
 
-    Confident names come first; several names are joined with "+".
+    Several names are joined with "+". "below_noise_floor": nothing named, nothing
+    ambiguous, no unexplained structure, but the record lists structure below the
+    noise floor (an effect that would be decisive but matters less than the noise).
     """
     names = [e["name"] for e in result.get("effects", [])]
     if names:
@@ -75,4 +82,6 @@ def outcome(result: dict) -> str:
         return "ambiguous"
     if result.get("unexplained"):
         return "unexplained"
+    if result.get("below_noise_floor"):
+        return "below_noise_floor"
     return "none"
