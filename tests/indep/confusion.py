@@ -105,7 +105,7 @@ def run_case(case, workdir=None, keep_media: bool = False, supported: bool = Tru
            "codec": c.look.codec, "k1": c.look.k1, "roll_deg": c.look.roll_deg,
            "grid_ink": c.look.grid_ink, "material": c.spec["material"]["name"],
            "free_length_mm": c.spec["geometry"]["length_mm"] - c.spec["geometry"]["clamp_mm"]}
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     row["stage"] = "render"
     try:
         spec = load_specimen(write_specimen(c.spec, tmp / "specimen.toml"))
@@ -114,6 +114,7 @@ def run_case(case, workdir=None, keep_media: bool = False, supported: bool = Tru
                                   path=tmp / "sag", duration_s=CREEP_S if c.video else None,
                                   fps=CREEP_FPS)
             row["render_s"], row["stage"] = time.perf_counter() - t0, "matcal"
+            row["render_cpu_s"] = time.process_time() - c0
             r = fit_sag(truth["media"], spec)
             row.update({"E_before_err": r["E_before"] / c.E - 1 if r["E_before"] else None,
                         "E_after_err": r["E_after"] / c.E - 1})
@@ -122,6 +123,7 @@ def run_case(case, workdir=None, keep_media: bool = False, supported: bool = Tru
                                  seed=c.seed, zeta=c.zeta, release_mm=c.release_mm,
                                  duration_s=decay_s, fps=DECAY_FPS)
             row["render_s"], row["stage"] = time.perf_counter() - t0, "matcal"
+            row["render_cpu_s"] = time.process_time() - c0
             row["zeta_true"] = truth["zeta"][0]
             row["f1_hz"], row["f2_hz"] = truth["f_hz"]
             r = fit_decay(truth["media"], spec, c.E)
@@ -145,6 +147,8 @@ def run_case(case, workdir=None, keep_media: bool = False, supported: bool = Tru
                     "error_kind": type(exc).__name__,
                     "trace": traceback.format_exc(limit=3)[-600:]})
     row["seconds"] = time.perf_counter() - t0
+    # CPU seconds of this process and its threads: what the case costs on an idle machine
+    row["cpu_s"] = time.process_time() - c0
     if not keep_media:
         shutil.rmtree(tmp, ignore_errors=True)
     return row

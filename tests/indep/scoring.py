@@ -150,7 +150,8 @@ def summarise(rows) -> dict:
 
 
 def _timing(rows) -> dict:
-    """Seconds per case by kind (sag photo, sag video, decay): render, matcal, total."""
+    """Seconds per case by kind (sag photo, sag video, decay): render, matcal, total wall
+    seconds and CPU seconds (the process and its threads: the cost on an idle machine)."""
     out = {}
     for kind in ("sag", "sag-video", "decay"):
         sel = [r for r in rows if (r["test"] if r["test"] == "decay" or r["injected"] != "creep"
@@ -159,12 +160,17 @@ def _timing(rows) -> dict:
             def part(r, k):
                 if k == "matcal_s" and r.get(k) is None and r.get("render_s") is not None:
                     return r["seconds"] - r["render_s"]
+                if k == "matcal_cpu_s" and r.get("cpu_s") is not None and \
+                        r.get("render_cpu_s") is not None:
+                    return r["cpu_s"] - r["render_cpu_s"]
                 return r.get(k)
             med = {k: float(np.median([part(r, k) for r in sel if part(r, k) is not None]
                                       or [np.nan]))
-                   for k in ("render_s", "matcal_s", "seconds")}
+                   for k in ("render_s", "matcal_s", "seconds", "render_cpu_s", "matcal_cpu_s",
+                             "cpu_s")}
             out[kind] = {"n": len(sel), "median_s": med,
-                         "total_s": float(sum(r.get("seconds") or 0.0 for r in sel))}
+                         "total_s": float(sum(r.get("seconds") or 0.0 for r in sel)),
+                         "total_cpu_s": float(sum(r.get("cpu_s") or 0.0 for r in sel))}
     return out
 
 
@@ -246,8 +252,14 @@ def format_summary(s: dict) -> str:
     for kind, v in s.get("timing", {}).items():
         m = v["median_s"]
         lines.append(f"time per {kind} case (median): render {m['render_s']:.1f} s, matcal "
-                     f"{m['matcal_s']:.1f} s, total {m['seconds']:.1f} s (n={v['n']}, sum "
-                     f"{v['total_s']:.0f} s)")
+                     f"{m['matcal_s']:.1f} s, total {m['seconds']:.1f} s wall; CPU render "
+                     f"{m['render_cpu_s']:.1f} s, matcal {m['matcal_cpu_s']:.1f} s, total "
+                     f"{m['cpu_s']:.1f} s (n={v['n']}, sums {v['total_s']:.0f} s wall, "
+                     f"{v['total_cpu_s']:.0f} s CPU)")
+    cpu = sum(v["total_cpu_s"] for v in s.get("timing", {}).values())
+    if cpu:
+        lines.append(f"CPU seconds over all {s['n_cases']} cases: {cpu:.0f} s, i.e. "
+                     f"{cpu / 2 / 60:.1f} min on 2 idle cores (2 jobs)")
     if s["failures"]:
         lines.append("measurement failures: " + "; ".join(f"{k} x{v}"
                                                           for k, v in s["failures"].items()))
