@@ -12,6 +12,7 @@ Run from the repository root:
     python benchmarks/fsi.py bell [--resolution coarse] [--cycles 1] [--calibration CAL.json] [--out DIR]
     python benchmarks/fsi.py bell-dt [--t-end 0.2]           # fz in the early contraction at dt and dt/2
     python benchmarks/fsi.py bell-h [--t-end 0.2]            # the same, coarse vs medium mesh
+    python benchmarks/fsi.py speed --case fin|bell [--steps 20]  # where the time goes, per sparse solver
 
 Each prints the measured figures, the published reference and the relative
 error, and wall times next to turtleFSI's (facts.md: FSI1 31 965 dofs,
@@ -370,9 +371,59 @@ def axi_shape(args):
               + " ".join(f"{x:.1e}" for x in fsi.history))
 
 
+def _speed_build(case, resolution):
+    """The coarse fin or bell solver at its start (bell: after the rest-shape preload)."""
+    cal = "calibrations/moldstar30/damping/calibration.json"
+    if case == "fin":
+        from matcal.fsi.cases.fin import build, solid_from_record
+
+        return build(solid_from_record(cal), resolution)[0]
+    from matcal.fsi.cases.bell import build, preload, solids_from_records
+
+    fsi = build(solids_from_records(cal), resolution)[0]
+    preload(fsi)
+    return fsi
+
+
+def speed(args):
+    """The first ``--steps`` steps of the coarse fin or bell cycle once per sparse solver (SuperLU, then
+    MKL PARDISO when pypardiso is installed), in one process: wall time split into assembly,
+    factorisation, back-solves and mesh extension, Newton iterations, and the largest state difference."""
+    import os
+
+    from matcal.fsi.linsolve import pardiso_available
+
+    backends = ["superlu"] + (["pardiso"] if pardiso_available() else [])
+    runs = {}
+    for be in backends:
+        os.environ["MATCAL_SPARSE_SOLVER"] = be  # read when the solver is built
+        fsi = _speed_build(args.case, args.resolution)
+        t0 = time.perf_counter()
+        infos = [fsi.step() for _ in range(args.steps)]
+        wall = time.perf_counter() - t0
+        tm = fsi.timing
+        its = sum(i.iterations for i in infos)
+        print(f"{args.case} {args.resolution}, {be:8s}: {fsi.n_dofs} unknowns, {args.steps} steps in {wall:.1f} s "
+              f"({wall / args.steps:.2f} s/step), {its} iterations ({its / args.steps:.1f}/step), "
+              f"{tm['factorizations']} factorisations; assembly {tm['assembly']:.1f} s, factorise "
+              f"{tm['factorize']:.1f} s ({tm['factorize'] / max(tm['factorizations'], 1):.2f} s each), back-solves "
+              f"{tm['solve']:.1f} s ({1e3 * tm['solve'] / max(tm['solves'], 1):.0f} ms each), mesh extension "
+              f"{tm['mesh']:.1f} s, other {wall - tm['assembly'] - tm['factorize'] - tm['solve'] - tm['mesh']:.1f} s; "
+              f"load average {os.getloadavg()[0]:.1f}", flush=True)
+        runs[be] = (wall, fsi.v.copy(), fsi.u.copy())
+    os.environ.pop("MATCAL_SPARSE_SOLVER")
+    if len(runs) == 2:
+        (w0, v0, u0), (w1, v1, u1) = runs["superlu"], runs["pardiso"]
+        print(f"  pardiso / superlu wall time x{w1 / w0:.2f}; largest difference of the state: velocity "
+              f"{np.abs(v1 - v0).max() / np.abs(v0).max():.1e}, displacement {np.abs(u1 - u0).max() / np.abs(u0).max():.1e} "
+              "(relative to the largest value)")
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("what", choices=["dfg", "fsi1", "fsi2", "fsi3", "fin", "axi", "bell", "bell-dt", "bell-h"])
+    p.add_argument("what", choices=["dfg", "fsi1", "fsi2", "fsi3", "fin", "axi", "bell", "bell-dt", "bell-h",
+                                      "speed"])
+    p.add_argument("--case", choices=["fin", "bell"], default="fin", help="speed: which coarse cycle")
     p.add_argument("--h", type=float, default=None, help="element size at the body, m")
     p.add_argument("--h-far", type=float, default=0.04)
     p.add_argument("--dt", type=float, default=None)
@@ -384,7 +435,7 @@ def main(argv=None):
     p.add_argument("--calibration", default="calibrations/moldstar30.json")
     p.add_argument("--out", default=None)
     p.add_argument("--n", type=int, default=40, help="axi: cells across the tank radius")
-    p.add_argument("--steps", type=int, default=10, help="axi: time steps per run")
+    p.add_argument("--steps", type=int, default=10, help="axi, speed: time steps per run")
     p.add_argument("--re", action="store_true", help="axi: sphere drag at Re = 20, 50, 100 instead")
     p.add_argument("--shape", action="store_true", help="axi: Newton with/without the shape derivative instead")
     p.add_argument("--side", type=float, default=15.0, help="axi --re: side-wall radius in diameters")
@@ -408,6 +459,8 @@ def main(argv=None):
         bell_dt(a)
     elif a.what == "bell-h":
         bell_h(a)
+    elif a.what == "speed":
+        speed(a)
     else:
         case = a.what.upper()
         steady = case == "FSI1"

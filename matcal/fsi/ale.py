@@ -101,6 +101,8 @@ class MeshMotion:
         Stiffening exponent (0 = plain elasticity).
     guard : float
         Smallest admissible J (area ratio) before the run is stopped.
+    solver : {"auto", "superlu", "pardiso"} or None
+        Sparse direct solver of the extension (:mod:`matcal.fsi.linsolve`).
     """
 
     basis: object
@@ -108,9 +110,10 @@ class MeshMotion:
     fixed: np.ndarray
     chi: float = 1.0
     guard: float = 0.05
+    solver: str | None = None
 
     def __post_init__(self):
-        from scipy.sparse.linalg import splu
+        from .linsolve import factorize
 
         mesh = self.basis.mesh
         fb = Basis(mesh, self.basis.elem, elements=self.fluid_elements)
@@ -128,7 +131,7 @@ class MeshMotion:
         dofs = np.unique(fb.element_dofs)
         self.interior = np.setdiff1d(dofs, self.fixed)
         self._K_IB = K[self.interior]
-        self._lu = splu(K[self.interior][:, self.interior].tocsc())
+        self._lu = factorize(K[self.interior][:, self.interior].tocsc(), self.solver)
         #: rows of the interior dofs (all columns) and their square block, for a Newton matrix
         self.K_IB, self.K_II = self._K_IB, K[self.interior][:, self.interior].tocsc()
         self._fluid_basis = fb

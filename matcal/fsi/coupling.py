@@ -53,11 +53,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.linalg import splu
 from skfem import Basis, ElementTriP1, ElementTriP2, ElementVector
 
 from ..errors import ConvergenceError, InputError
 from .ale import MeshMotion
+from .linsolve import factorize, resolve_backend
 from .fluid import (FluidProperties, Interpolator, jacobian_forms, point_fields, radial_dofs, residual_forms,
                     shape_fields, shape_forms)
 
@@ -228,6 +228,18 @@ class MonolithicFSI:
         velocity U, last in the Newton vector) carrying the dofs of
         ``body.carried`` and, with ``translate_mesh``, the whole mesh
         (:mod:`matcal.fsi.body`). ``self.body_state`` holds U and Z.
+    solver : {"auto", "superlu", "pardiso"} or None
+        Sparse direct solver of the Newton and mesh-extension systems
+        (:mod:`matcal.fsi.linsolve`); None: ``MATCAL_SPARSE_SOLVER`` or ``"auto"``
+        (MKL PARDISO when ``pypardiso`` is installed, else SuperLU).
+
+    Attributes
+    ----------
+    timing : dict of str -> float, s
+        Wall time spent so far in ``assembly`` (residuals and Newton matrices),
+        ``factorize``, ``solve`` (Newton back-solves) and ``mesh`` (mesh
+        extension and quality check), and the counts ``residuals``,
+        ``factorizations``, ``solves``; for benchmarks/fsi.py.
     """
 
     tmesh: object
@@ -250,6 +262,7 @@ class MonolithicFSI:
     shape_derivative: bool = False
     mixed: bool = False
     body: object = None
+    solver: str | None = None
     t: float = 0.0
     _lu: object = field(default=None, repr=False)
 
@@ -264,6 +277,9 @@ class MonolithicFSI:
         self.nv, self.np_ = self.bv.N, self.bpf.N
         self._ip = Interpolator(self.bvf)
         self.symmetry = tuple(self.symmetry)
+        self.solver = resolve_backend(self.solver)
+        self.timing = dict(assembly=0.0, factorize=0.0, solve=0.0, mesh=0.0, residuals=0, factorizations=0,
+                           solves=0)
         if self.axisymmetric and mesh.p[0].min() < -1e-9 * float(np.ptp(mesh.p[0])):
             raise InputError(f"axisymmetric mesh has nodes at r = x < 0 (smallest x {mesh.p[0].min():.3g} m)")
         points = getattr(self.tmesh, "points", None) or {}
@@ -292,7 +308,8 @@ class MonolithicFSI:
         self.free = np.setdiff1d(np.arange(self.nv + self.np_ + self.nps), self.fixed)
         mesh_fixed = np.unique(np.concatenate([self.solid_dofs, self._outer_mesh_dofs(mesh), bc_v,
                                                self.symmetry_dofs]))
-        self.mesh_motion = MeshMotion(self.bv, fe, mesh_fixed, chi=self.chi, guard=self.guard)
+        self.mesh_motion = MeshMotion(self.bv, fe, mesh_fixed, chi=self.chi, guard=self.guard,
+                                      solver=self.solver)
         self.v = np.zeros(self.nv)
         self.vo = np.zeros(self.nv)
         self.u = np.zeros(self.nv)
@@ -398,7 +415,11 @@ class MonolithicFSI:
         self._prescribe(t_new, np.zeros_like(v), u)
         if self._ib is not None:
             u[self._frame] += self._body_z(self.body_state.U if U is None else U)
-        um, jmin = self.mesh_motion.update(u, t_new)
+        t0 = time.perf_counter()
+        try:
+            um, jmin = self.mesh_motion.update(u, t_new)
+        finally:
+            self.timing["mesh"] += time.perf_counter() - t0
         uth = self.u + th * (um - self.u)
         return vth, um, uth, jmin
 
@@ -462,6 +483,7 @@ class MonolithicFSI:
         carried dofs' velocities already) and R, K get its row last.
         """
         vth, um, uth, jmin = self._kinematics(v, t_new, U)
+        t0 = time.perf_counter()
         fw = self._fluid_fields(v, vth, um)
         r_v, r_p = residual_forms(self.fluid, self.dt, self.theta, self.axisymmetric)
         rf = r_v.assemble(self.bvf, p=np.asarray(self.bpf.interpolate(p)), **fw)
@@ -500,6 +522,8 @@ class MonolithicFSI:
             U = self.body_state.U if U is None else U
             R, K = augment(R, K, self.nv, self._cdofs, self.body.mass_kg / s, self.body.force_N / s,
                            U, self.body_state.U, self.dt)
+        self.timing["assembly"] += time.perf_counter() - t0
+        self.timing["residuals"] += 1
         return R, K, um, jmin
 
     def _shape_matrix(self, A, B, fw, v, p, Ms=None):
@@ -533,14 +557,21 @@ class MonolithicFSI:
         fr = self.free
         if self.shape_derivative:
             fr = np.concatenate([fr, self.nv + self.np_ + self.nps + np.arange(len(self.mesh_motion.interior))])
-        self._lu = splu(K[fr][:, fr].tocsc())
+        t0 = time.perf_counter()
+        self._lu = factorize(K[fr][:, fr], self.solver)
+        self.timing["factorize"] += time.perf_counter() - t0
+        self.timing["factorizations"] += 1
 
     def _solve(self, rhs):
         """Newton increment of the free (v, p) dofs for the residual ``-rhs`` restricted to them."""
-        if not self.shape_derivative:
-            return self._lu.solve(rhs)
-        full = np.concatenate([rhs, np.zeros(len(self.mesh_motion.interior))])
-        return self._lu.solve(full)[: len(rhs)]
+        t0 = time.perf_counter()
+        n = len(rhs)
+        if self.shape_derivative:
+            rhs = np.concatenate([rhs, np.zeros(len(self.mesh_motion.interior))])
+        x = self._lu.solve(rhs)[:n]
+        self.timing["solve"] += time.perf_counter() - t0
+        self.timing["solves"] += 1
+        return x
 
     # ------------------------------------------------------------------ step
     def step(self) -> StepInfo:
