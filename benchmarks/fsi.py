@@ -13,6 +13,7 @@ Run from the repository root:
     python benchmarks/fsi.py bell-dt [--t-end 0.2]           # fz in the early contraction at dt and dt/2
     python benchmarks/fsi.py bell-h [--t-end 0.2]            # the same, coarse vs medium mesh
     python benchmarks/fsi.py speed --case fin|bell [--steps 20]  # where the time goes, per sparse solver
+    python benchmarks/fsi.py vortex --out RUN_DIR           # vortex.csv + vortex.png of a bell run, dI/dt vs F_z
 
 Each prints the measured figures, the published reference and the relative
 error, and wall times next to turtleFSI's (facts.md: FSI1 31 965 dofs,
@@ -419,10 +420,39 @@ def speed(args):
               "(relative to the largest value)")
 
 
+def vortex(args):
+    """Vortex measures of a finished bell run (``--out`` = its output directory): vortex.csv, vortex.png,
+    and the impulse balance dI/dt = -F_z (fluid force on the bell) compared over the frames."""
+    from pathlib import Path
+
+    from matcal.fsi.cases.bell import BellSetup
+    from matcal.fsi.vortex import _csv_columns, impulse_rate, run_vortex
+    from matcal.report.vortexplots import vortex_png
+
+    setup = BellSetup()
+    run = Path(args.out)
+    rows = run_vortex(run, 0.4 * setup.geometry.radius, setup.fluid.rho, jet=-1, force=True)
+    fc = _csv_columns(run / "forces.csv")
+    vortex_png(run / "vortex.png", rows, fc["t_s"], fc["fz_N"])
+    t = np.array([r["t_s"] for r in rows])
+    I = np.array([r["impulse_z_N_s"] for r in rows])
+    for r in rows:
+        print(f"  t={r['t_s']:.3f} s  start Gamma {r['start_circulation_m2_s'] * 1e4:+.2f} cm2/s at "
+              f"({r['start_r_mm']:.1f}, {r['start_z_mm']:.1f}) mm, stop Gamma {r['stop_circulation_m2_s'] * 1e4:+.2f} "
+              f"cm2/s at ({r['stop_r_mm']:.1f}, {r['stop_z_mm']:.1f}) mm, I_z {r['impulse_z_N_s'] * 1e3:+.3f} mN s")
+    if len(t) >= 3:
+        dI = impulse_rate(t, I)
+        fz = np.interp(t, fc["t_s"], fc["fz_N"])
+        err = np.linalg.norm(dI + fz) / max(np.linalg.norm(fz), 1e-30)
+        print(f"impulse balance over {len(t)} frames: |dI/dt + F_z| / |F_z| = {err * 100:.1f} % (L2); "
+              f"F_z impulse {np.trapezoid(fz, t) * 1e3:+.3f} mN s, ring impulse change {(I[-1] - I[0]) * 1e3:+.3f} mN s")
+    print(f"wrote {run / 'vortex.csv'} and {run / 'vortex.png'}")
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("what", choices=["dfg", "fsi1", "fsi2", "fsi3", "fin", "axi", "bell", "bell-dt", "bell-h",
-                                      "speed"])
+                                      "speed", "vortex"])
     p.add_argument("--case", choices=["fin", "bell"], default="fin", help="speed: which coarse cycle")
     p.add_argument("--h", type=float, default=None, help="element size at the body, m")
     p.add_argument("--h-far", type=float, default=0.04)
@@ -461,6 +491,8 @@ def main(argv=None):
         bell_h(a)
     elif a.what == "speed":
         speed(a)
+    elif a.what == "vortex":
+        vortex(a)
     else:
         case = a.what.upper()
         steady = case == "FSI1"
