@@ -389,6 +389,8 @@ def remesh(fsi, sizes: RemeshSizes, fluid_name: str = "fluid", points: dict | No
         the new mesh (current configuration) with the named vertices mapped.
     report : RemeshReport
     """
+    if getattr(fsi, "body", None) is not None:
+        raise InputError("remesh: a free body (its translated mesh frame) is not supported yet")
     t0 = time.perf_counter()
     old_mesh = fsi.tmesh.mesh
     p_cur = old_mesh.p + fsi.u[fsi.bv.nodal_dofs]
