@@ -131,7 +131,7 @@ def test_run_writes_outputs_and_thrust_sign(tmp_path):
     assert {r[rows[0].index("phase")] for r in rows[1:]} == {"contraction"}
     assert all(1.0 >= float(r[-1]) > SMALL.guard for r in rows[1:])  # mesh_jmin: the mesh stays valid
     m = np.array(list(csv.reader(open(tmp_path / "margin.csv")))[1:], float)
-    assert m.shape == (4, 5) and np.all(np.abs(m[:, 1] - 105.0) < 5)
+    assert m.shape == (4, 5) and np.all(np.abs(m[:, 1] - 105.0) < 15)  # rest sag of the hoop-soft bell ~ 10 mm
     # the string point follows the gait (rest position + prescribed displacement)
     assert np.all(np.diff(m[:, 4]) < 0)
     assert (tmp_path / "margin.png").stat().st_size > 0
@@ -153,7 +153,7 @@ def test_run_writes_outputs_and_thrust_sign(tmp_path):
 
 def test_stop_part_way_keeps_valid_outputs(tmp_path):
     # rest shape: smallest mesh Jacobian 0.989; it falls below 0.97 in the third step (0.963; sub-stepped)
-    strict = replace(SMALL, guard=0.97, solid_law="isotropic")
+    strict = replace(SMALL, guard=0.97, solid_law="isotropic", attachment="line", remesh_below=0.0)  # no remesh
     with pytest.raises(ConvergenceError, match=r"guard.*t = 0\.0\d{3} s.*kept in"):
         bell.run(_record(), cycles=1, resolution=TINY, out_dir=tmp_path, margin_calibration=_margin(),
                  setup=strict, max_steps=4)

@@ -39,7 +39,7 @@ def test_bundled_file_loads():
     (lambda t: t.replace("width_r_mm = [15.0, 105.0]", "width_r_mm = [105.0, 15.0]"), "increasing"),
     (lambda t: t.replace("width_mm = [25.0, 40.0]", "width_mm = [25.0, -1.0]"), "width_mm must be > 0"),
     (lambda t: t.replace("matrix_poisson = 0.0", "matrix_poisson = 0.5"), "model.matrix_poisson must be < 0.5"),
-    (lambda t: t.replace("wrinkled_fraction = 0.1", "wrinkled_fraction = 0"), "wrinkled_fraction must be > 0"),
+    (lambda t: t.replace("wrinkled_fraction = 0.001", "wrinkled_fraction = 0"), "wrinkled_fraction must be > 0"),
     (lambda t: t.replace("ecoflex30/damping/calibration.json", "nope.json"), "membrane.record: file not found"),
     (lambda t: t.replace("[membrane]", "[membran]"), "unknown key 'membran'"),
     (lambda t: t.replace("count = 6", "count = "), "not valid TOML"),
@@ -97,7 +97,7 @@ def test_static_pull_isotropic_limit_and_homogenised_bell(monkeypatch):
     from matcal.solid.bellmaterial import FibreShell, ShellFibres
     from matcal.solid.materials import NeoHookean, make_law
 
-    iso = bell.BellSetup(solid_law="isotropic")
+    iso = bell.BellSetup(solid_law="isotropic", attachment="line")
     a_iso = _pull(iso)
     original = bell.solids_from_records
 
@@ -113,7 +113,7 @@ def test_static_pull_isotropic_limit_and_homogenised_bell(monkeypatch):
     monkeypatch.undo()
     np.testing.assert_allclose(a_lim, a_iso, rtol=1e-9, atol=1e-9)
     assert np.isclose(a_iso[0], 0.46, atol=0.01)          # today's continuous shell (docs/bell.md)
-    a_hom = _pull(bell.BellSetup())
+    a_hom = _pull(bell.BellSetup(attachment="line"))
     assert np.hypot(*a_hom) > 3 * np.hypot(*a_iso) and a_hom[0] < 0 < a_iso[0]
     a_point = _pull(bell.BellSetup(attachment="point"))
     assert a_point[0] < 3 * a_hom[0]

@@ -70,7 +70,7 @@ def test_swim_run_writes_series_and_summary(tmp_path):
     th = SWIM.theta
     uu = np.concatenate([[0.0], u])
     np.testing.assert_allclose(np.diff(np.concatenate([[0.0], z])), np.diff(np.concatenate([[0.0], t]))
-                               * (th * uu[1:] + (1 - th) * uu[:-1]), rtol=1e-6)
+                               * (th * uu[1:] + (1 - th) * uu[:-1]), rtol=1e-6, atol=1e-6)  # z_mm: 6 decimals
     fz = np.array([r[1] for r in list(csv.reader(open(tmp_path / "forces.csv")))[1:]], float)
     np.testing.assert_allclose(a[:, rows[0].index("thrust_N")], fz, rtol=1e-5)
     s = json.loads((tmp_path / "swim.json").read_text())

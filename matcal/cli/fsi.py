@@ -110,16 +110,20 @@ def register(sub) -> None:
                         "records' isotropic law on a continuous shell")
     b.add_argument("--bell-file", metavar="BELL.toml", default=None,
                    help="bell specimen file (fins, membranes; default data/specimens/bell.toml)")
-    b.add_argument("--attachment", choices=["line", "point"], default="line",
-                   help="string displacement over the 4 mm attachment line (default) or at its centre "
-                        "vertex only (the bell free to rotate about it)")
+    b.add_argument("--attachment", choices=["point", "line"], default="point",
+                   help="string displacement at the attachment line's centre vertex, the bell free to "
+                        "rotate about it (default), or over the whole 4 mm line")
+    b.add_argument("--gait-period", metavar="S", type=float, default=None,
+                   help="syringe period T in s, every phase duration in the default's proportion "
+                        "(default gait: T = 2 s)")
     b.add_argument("--swim", action="store_true",
                    help="free swimming: bell + hull (mass and buoyancy from the bell file's [hull]) move "
                         "along the axis, the tank following; writes swim.csv and swim.json and prints "
                         "distance per cycle, speed, input work, cost of transport, Strouhal numbers")
     _add_length(b, "gait cycle")
-    b.add_argument("--resolution", choices=["coarse", "medium", "fine"], default="coarse",
-                   help="mesh and time-step preset (default coarse)")
+    b.add_argument("--resolution", choices=["coarse", "medium", "fine", "rough"], default="coarse",
+                   help="mesh and time-step preset (default coarse; rough: 3 mm at the bell, 120 steps "
+                        "per cycle, for long slow gaits)")
     b.add_argument("--out", metavar="DIR", required=True, help="output directory")
     b.add_argument("--force", action="store_true", help="overwrite existing outputs in DIR")
     b.set_defaults(func=run_bell)
@@ -189,8 +193,11 @@ def run_bell(args) -> int:
 
     name = "matcal fsi bell"
     margin = args.margin_calibration or default_margin_calibration()
+    from ..fsi.gait import Gait
+
+    gait = Gait() if args.gait_period is None else Gait.with_period(args.gait_period)
     setup = BellSetup(solid_law=args.solid_law, bell_file=args.bell_file, attachment=args.attachment,
-                      swim=args.swim)
+                      swim=args.swim, gait=gait)
     cal, margin_rec = read_record(args.calibration), read_record(margin)   # read once per run
     solids = check_bell(cal, margin_rec, setup)  # a bad record or bell file fails here, before any output
     period = setup.gait.cycle_s

@@ -14,7 +14,7 @@ Format (``data/specimens/bell.toml``; every key required unless marked)::
                                        # relative to the file
     [model]                            # optional section
     matrix_poisson = 0.0               # Poisson ratio of the smeared matrix, [0, 0.5)
-    wrinkled_fraction = 0.1            # stiffness share a wrinkled membrane keeps, (0, 1]
+    wrinkled_fraction = 0.001          # stiffness share a wrinkled membrane keeps, (0, 1]
     hoop_smoothing_strain = 0.002      # smoothing strain of the tension-only hoop, > 0
     [hull]                             # optional section (free swimming, ``--swim``)
     mass_g = 100.0                     # rigid mass moving with the apex (syringe, servo, housing), >= 0
@@ -86,7 +86,7 @@ class BellSpecimen:
     membrane_thickness_mm: float
     membrane_record: Path
     matrix_poisson: float = 0.0
-    wrinkled_fraction: float = 0.1
+    wrinkled_fraction: float = 1e-3
     hoop_smoothing_strain: float = 2e-3
     source: str | None = None
     hull_mass_g: float = 0.0
@@ -169,7 +169,7 @@ def bell_from_dict(data: Mapping[str, Any], base_dir: Path = Path("."), source: 
     nu0 = float(_number(model, "model", "matrix_poisson", lo=0.0, hi=0.5, lo_open=False)) \
         if "matrix_poisson" in model else 0.0
     fw = float(_number(model, "model", "wrinkled_fraction", lo=0.0, hi=1.0 + 1e-12)) \
-        if "wrinkled_fraction" in model else 0.1
+        if "wrinkled_fraction" in model else 1e-3
     e0 = float(_number(model, "model", "hoop_smoothing_strain", lo=0.0, hi=0.1)) \
         if "hoop_smoothing_strain" in model else 2e-3
     hull = _table(data, "hull")

@@ -121,6 +121,15 @@ class Gait:
             raise InputError(f"gait: the attachment point would cross the axis (r = "
                              f"{self.r0_mm + x_end:.2f} mm at the end of contraction)")
 
+    @classmethod
+    def with_period(cls, period_s: float, **kw) -> "Gait":
+        """The default gait stretched to the syringe period ``period_s``: every duration in the
+        default's proportion to T (coast T/20, relaxation T/4, post-relaxation T/5; contraction T/4)."""
+        if not (isinstance(period_s, (int, float)) and math.isfinite(period_s) and period_s > 0):
+            raise InputError(f"gait: period_s must be > 0, got {period_s!r}")
+        T = float(period_s)
+        return cls(period_s=T, **{**dict(coast_s=T / 20, relaxation_s=T / 4, post_s=T / 5), **kw})
+
     @property
     def cycle_s(self) -> float:
         """Duration of one cycle ``stc + coast + rst + prp``, s."""

@@ -50,6 +50,7 @@ RESOLUTIONS = {
     "coarse": dict(h_bell=0.0015, h_far=0.03, steps_per_cycle=150),
     "medium": dict(h_bell=0.001, h_far=0.025, steps_per_cycle=250),
     "fine": dict(h_bell=0.0007, h_far=0.02, steps_per_cycle=400),
+    "rough": dict(h_bell=0.003, h_far=0.03, steps_per_cycle=120),
 }
 
 #: Files a run writes into its output directory.
@@ -80,11 +81,11 @@ class BellSetup:
         (:mod:`matcal.fsi.bellspec`, :mod:`matcal.solid.bellmaterial`);
         "isotropic": the records' own law on a continuous shell.
     bell_file : str, Path or None  bell specimen file (None: ``data/specimens/bell.toml``)
-    attachment : {"line", "point"}
-        "line": the string displacement is applied uniformly over the 4 mm
-        attachment line (which also holds the underside's rotation there);
-        "point": at the line's centre vertex only, the bell free to rotate
-        about it.
+    attachment : {"point", "line"}
+        "point" (default): the string displacement at the attachment line's
+        centre vertex only, the bell free to rotate about it (a knotted
+        string carries no moment); "line": uniformly over the 4 mm
+        attachment line, which also holds the underside's rotation there.
     remesh_below : float
         When a step ends with the smallest mesh Jacobian below this value
         (and above ``guard``), the fluid is remeshed in the current
@@ -108,7 +109,7 @@ class BellSetup:
     preload_steps: int = 3
     solid_law: str = "homogenised"
     bell_file: object = None
-    attachment: str = "line"
+    attachment: str = "point"
     remesh_below: float = 0.3
     swim: bool = False
 
