@@ -144,7 +144,7 @@ def test_string_held_still(solids, extra_g, u0):
     for _ in range(3):
         fsi.step()
         v_rel = 1e-3 * string_motion(STILL, fsi.t)[1]
-        work += fsi.dt * float(np.dot(fsi.reaction("string"), v_rel))
+        work += fsi.dt * float(np.dot(fsi.reaction("string"), v_rel))  # F . v_rel, as swim.csv sums F . dd
         tow += fsi.dt * fsi.body_state.U * (fsi.reaction("string")[1] + fsi.reaction("apex")[1])
     U = fsi.body_state.U
     assert work == 0.0

@@ -14,8 +14,12 @@ Figures (:func:`swim_summary`), over the simulated time T = n_cycles x period:
 * mean speed (Z(T) - Z(0)) / T;
 * input work per cycle: the syringe's work on the string, int F . v_rel dt / n_cycles,
   F the force the string applies to the attachment dofs (their coupled momentum
-  residual, :meth:`MonolithicFSI.reaction`), v_rel the prescribed velocity of the
-  string relative to the hull;
+  residual, :meth:`MonolithicFSI.reaction`; the radial entry is the sum round the
+  circumference, which is what works on a ring moving radially as one), v_rel the
+  prescribed velocity of the string relative to the hull. Summed step by step as
+  F_k . (d_k - d_(k-1)), d the prescribed displacement relative to the hull: the
+  work the time-stepping scheme itself does on those dofs, exact across the
+  gait's velocity jumps (a trapezoidal F . v misses them);
 * cost of transport W_in / (m_total distance), J kg^-1 m^-1, m_total = bell + hull;
 * Strouhal-type numbers f A / U with f = 1/period, U the mean speed and A the
   margin's radial travel (peak to peak) or the string stroke (the largest
@@ -37,7 +41,7 @@ __all__ = ["Hull", "hull_from_bell_file", "bell_mass_and_weight", "swim_body", "
            "SwimSeries", "swim_summary"]
 
 #: Columns of swim.csv (the contract's t_s, z_mm, uz_mm_s first).
-SWIM_COLUMNS = ["t_s", "z_mm", "uz_mm_s", "thrust_N", "string_fz_N", "string_power_W", "work_J"]
+SWIM_COLUMNS = ["t_s", "z_mm", "uz_mm_s", "thrust_N", "string_fz_N", "string_fr_N", "string_power_W", "work_J"]
 
 
 @dataclass(frozen=True)
@@ -100,22 +104,23 @@ class SwimSeries:
         self.csv, self.key = csv, string_key
         self.t, self.z, self.u, self.power = [], [], [], []
         self.work = 0.0
+        self._d = np.zeros(2)
 
-    def row(self, fsi, thrust_N: float, v_rel_m_s: np.ndarray) -> None:
-        """Record the converged step of ``fsi``; ``v_rel_m_s`` (2,) the string velocity relative to the hull."""
+    def row(self, fsi, thrust_N: float, d_rel_m: np.ndarray) -> None:
+        """Record the converged step of ``fsi``; ``d_rel_m`` (2,) the string displacement relative to the hull
+        (0 at the start of the run)."""
         f = fsi.reaction(self.key)
-        power = float(np.dot(f, v_rel_m_s))
-        if self.t:
-            self.work += 0.5 * (power + self.power[-1]) * (fsi.t - self.t[-1])
-        else:
-            self.work += 0.5 * power * fsi.dt  # first step: the string starts at rest (power 0 at t = 0)
+        dw = float(np.dot(f, np.asarray(d_rel_m) - self._d))
+        self._d = np.array(d_rel_m, float)
+        self.work += dw
+        power = dw / fsi.dt
         b = fsi.body_state
         self.t.append(fsi.t)
         self.z.append(b.Z)
         self.u.append(b.U)
         self.power.append(power)
         self.csv.row("swim.csv", [f"{fsi.t:.6f}", f"{1e3 * b.Z:.6f}", f"{1e3 * b.U:.6f}", f"{thrust_N:.6e}",
-                                  f"{f[1]:.6e}", f"{power:.6e}", f"{self.work:.6e}"])
+                                  f"{f[1]:.6e}", f"{f[0]:.6e}", f"{power:.6e}", f"{self.work:.6e}"])
 
 
 def _none_if_bad(x):

@@ -514,7 +514,7 @@ def run(calibration, cycles: float = 1, resolution="coarse", out_dir="bell-out",
             margin, spt = position("A"), position("string")
             wr.row(info.t, f, d_mm, margin, spt, int(phase_of(gait, info.t)), info.jmin)
             if sw is not None:
-                sw.row(fsi, f[1], 1e-3 * string_motion(gait, info.t)[1])
+                sw.row(fsi, f[1], 1e-3 * d_mm)
             ts.append(info.t)
             fz.append(f[1])
             margins.append(margin)
