@@ -133,7 +133,8 @@ def test_string_held_still(solids, extra_g, u0):
     fsi, tm = bell.build(solids, TINY, setup)
     _, w_bell = bell_mass_and_weight(tm, solids)
     hull = Hull(0.1 if extra_g is not None else 1e4, None)
-    body = swim_body(tm, solids, hull, 1000.0, setup.gravity, ("string", "apex"))
+    key = "string" if "string" in fsi.motion_dofs else "point:string"
+    body = swim_body(tm, solids, hull, 1000.0, setup.gravity, (key, "apex"))
     if extra_g:
         body = replace(body, mass_kg=body.mass_kg + 1e-3 * extra_g, force_N=body.force_N - 1e-3 * extra_g * 9.81)
     if u0:
@@ -144,8 +145,8 @@ def test_string_held_still(solids, extra_g, u0):
     for _ in range(3):
         fsi.step()
         v_rel = 1e-3 * string_motion(STILL, fsi.t)[1]
-        work += fsi.dt * float(np.dot(fsi.reaction("string"), v_rel))  # F . v_rel, as swim.csv sums F . dd
-        tow += fsi.dt * fsi.body_state.U * (fsi.reaction("string")[1] + fsi.reaction("apex")[1])
+        work += fsi.dt * float(np.dot(fsi.reaction(key), v_rel))  # F . v_rel, as swim.csv sums F . dd
+        tow += fsi.dt * fsi.body_state.U * (fsi.reaction(key)[1] + fsi.reaction("apex")[1])
     U = fsi.body_state.U
     assert work == 0.0
     if extra_g == 0.0:
