@@ -17,7 +17,7 @@ from scipy.spatial import cKDTree
 
 from .camera import Camera, make_camera
 from .looks import STRIP_COLOURS, Look, clamp_layer, illumination, paper_image
-from .raster import Curve, band_sample, line_cover
+from .raster import Curve, band_sample, foot_points, line_cover
 
 __all__ = ["Layout", "Stage", "make_stage", "encode_photo", "VideoOut", "write_truth"]
 
@@ -111,11 +111,12 @@ class Stage:
                                                          np.zeros(len(self.lab), bool))
         s0 = s_full[sub]
         fresh = ~valid[sub]
-        if fresh.any():
-            _, idx = cKDTree(curve.c).query(self.lab[sub][fresh])
-            s0[fresh] = curve.s[idx]
+        if fresh.any():             # a k-d tree start and one more Newton step, as unwarmed
+            pf = self.lab[sub][fresh]
+            _, idx = cKDTree(curve.c).query(pf)
+            s0[fresh] = foot_points(pf, curve, curve.s[idx], iters=1)[0]
         band = band_sample(self.lab[sub], curve, self.half_thickness, self.sigma_mm, s0,
-                           None if travel_n is None else travel_n, travel_t_end, iters=3)
+                           None if travel_n is None else travel_n, travel_t_end, iters=2)
         out = self._composite(sub, band, curve, travel_t_end)
         flat = self._buf.reshape(-1, 3)
         flat[self._flat[self._last]] = self._static[self._last]
@@ -306,9 +307,9 @@ class Sensor:
         oy, ox = (int(v) for v in self.rng.integers(0, 61, 2))
         if self._tmp is None or self._tmp.shape != lin.shape:
             self._tmp = np.empty(lin.shape, np.float32)
-        noisy = np.multiply(self.sd, self.pool[oy:oy + h, ox:ox + w], out=self._tmp)
-        noisy += lin
-        np.maximum(noisy, 0, out=noisy)
+        noisy = cv2.multiply(self.sd, self.pool[oy:oy + h, ox:ox + w], dst=self._tmp)
+        cv2.add(noisy, lin.astype(np.float32, copy=False), dst=noisy)
+        cv2.max(noisy, 0.0, dst=noisy)
         return cv2.convertScaleAbs(noisy)
 
 
