@@ -56,7 +56,7 @@ def test_swimmer_momentum_changes_only_by_the_fluid_force(solids):
     P = momentum()
     scale = fsi.dt * np.abs(F).sum()
     assert fsi.body_state.U > 0 and P - P0 > 0.5 * scale  # the water's push moves it towards the apex
-    assert P - P0 == pytest.approx(impulse, abs=1e-3 * scale)  # measured 2.5e-7 of the scale (5 steps)
+    assert P - P0 == pytest.approx(impulse, abs=1e-3 * scale)  # measured 2.2e-7 of the scale (5 steps)
 
 
 def test_swim_run_writes_series_and_summary(tmp_path):
@@ -150,12 +150,12 @@ def test_string_held_still(solids, extra_g, u0):
     U = fsi.body_state.U
     assert work == 0.0
     if extra_g == 0.0:
-        assert abs(U) < 1e-9 and abs(fsi.body_state.Z) < 1e-11  # measured: U = -6e-17 m/s
+        assert abs(U) < 1e-9 and abs(fsi.body_state.Z) < 1e-11  # measured: U = -4e-17 m/s
     elif extra_g:
-        assert U < -1e-4  # sinking (measured -9.0 mm/s after 3 steps)
+        assert U < -1e-4  # sinking (measured -10.3 mm/s after 3 steps)
     else:
         assert U == pytest.approx(u0, rel=1e-4)
-        assert abs(tow) > 1e-6  # the hull pushes the bell through the water (measured 4.0e-4 J in 3 steps, mostly the start)
+        assert abs(tow) > 1e-6  # the hull pushes the bell through the water (measured 3.8e-4 J in 3 steps, mostly the start)
 
 
 def replace_body(fsi, body):
