@@ -7,6 +7,9 @@ Clift-Grace-Weber standard drag curve; the axial momentum balance of body + flui
 in a closed tank (walls' reactions the only outside force besides the net weight),
 integrated in the test from the fields.
 """
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -15,6 +18,8 @@ from matcal.fsi.body import AxialBody
 from matcal.fsi.cases import sphere as S
 from matcal.fsi.coupling import MonolithicFSI
 from matcal.fsi.fluid import FluidProperties
+
+sys.path.insert(0, str(Path(__file__).parent))
 
 
 def test_release_from_rest_has_the_added_mass_acceleration():
@@ -89,3 +94,46 @@ def test_body_refuses_what_it_cannot_do():
         MonolithicFSI(*args, body=AxialBody(1.0, 0.0, ("sphere",)), shape_derivative=True, **kw)
     with pytest.raises(InputError, match="slip"):
         S.SphereSetup(wall="rough").check()
+
+
+def test_free_tank_with_an_oscillating_plate_is_an_isolated_system():
+    """The closed tank itself is the free body (walls, floor and lid carried, 0.5 kg of tank mass),
+    with an annular plate clamped to its wall released in viscous fluid, no gravity: nothing acts
+    from outside, so the axial momentum of tank + plate + fluid stays what it is, and the loss of
+    kinetic (tank included) + elastic energy equals the dissipation (midpoint rule)."""
+    from test_fsi_axisym import R_IN, R_TANK, _dissipation, _energies, plate_mesh
+    from matcal.fsi.coupling import SolidProperties
+
+    still = lambda t, X: (np.zeros_like(X), np.zeros_like(X))  # noqa: E731
+    walls = ("wall", "bottom", "top")
+    m = 0.5
+    fsi = MonolithicFSI(plate_mesh(), FluidProperties(1000.0, 1e-3), SolidProperties(2e5, 0.4, 1000.0),
+                        {n: still for n in walls}, dt=0.008, theta=0.5, pin_pressure=True, axisymmetric=True,
+                        symmetry=("axis",), rtol=1e-10, body=AxialBody(m, 0.0, walls))
+    sd = fsi.solid_dofs
+    ax = sd[sd % 2 == 1]
+    fsi.v[ax] = 0.05 * ((R_TANK - fsi.bv.doflocs[0, ax]) / (R_TANK - R_IN)) ** 2  # m/s, axial
+    fsi.vo[:] = fsi.v
+    ez = np.zeros(fsi.nv)
+    ez[1::2] = 1.0
+
+    def momentum():  # kg m/s, full circumference
+        return m * fsi.body_state.U + S.fluid_momentum(fsi) + 2 * np.pi * float(ez @ (fsi.Ms @ fsi.v))
+
+    def energy():  # J per radian
+        return sum(_energies(fsi)) + 0.5 * m * fsi.body_state.U ** 2 / (2 * np.pi)
+
+    P0 = momentum()  # the plate's, before the first step projects the field
+    fsi.step()
+    e0, P1, dissipated = energy(), momentum(), 0.0
+    umax = 0.0
+    for _ in range(12):
+        v_old = fsi.v.copy()
+        fsi.step()
+        dissipated += fsi.dt * _dissipation(fsi, v_old, fsi.v)
+        umax = max(umax, abs(fsi.body_state.U))
+    lost = e0 - energy()
+    assert umax > 1e-3 * 0.05  # the tank recoils (measured 0.87 mm/s)
+    assert momentum() == pytest.approx(P0, abs=1e-3 * abs(P0))  # measured 3.3e-5 (12 steps after the first)
+    assert lost > 0.5 * e0  # measured 84 % dissipated
+    assert lost == pytest.approx(dissipated, rel=0.005)  # measured -1.5e-4
