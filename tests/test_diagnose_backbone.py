@@ -69,6 +69,15 @@ def test_softening_backbone_is_recovered_and_named(shift):
     assert p["damping_ratio"] == pytest.approx(ZETA0, rel=0.05)
     assert p["frequency_hz"] == pytest.approx(F0 * math.sqrt(1 - ZETA0 ** 2), rel=1e-3)
     assert d.after.rms < 0.2 * d.before.rms
+    assert d.effects[0].extra["passed"]["signature"]["frequency_hz"]["ratio"] > 1
+
+
+@pytest.mark.parametrize("seed", [3, pytest.param(4, marks=pytest.mark.slow)])
+def test_softening_backbone_signature_resolved_over_noise_seeds(seed):
+    """-1 % at A = 1, other noise draws: the backbone's own signature stands out."""
+    _, d = diagnose(*oscillator(beta=-0.08 / 3, seed=seed))
+    assert [e.name for e in d.effects][:1] == ["backbone"], d.summary()
+    assert d.effects[0].extra["passed"]["signature"]["resolved"]
 
 
 @pytest.mark.parametrize("seed", [1, pytest.param(2, marks=pytest.mark.slow)])

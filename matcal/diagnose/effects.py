@@ -362,10 +362,20 @@ class DecayDiagnosis:
         return {n: _value_halfwidth(trial.result.params[n]) for n in ("damping_ratio",
                                                                        "frequency_hz")}
 
+    def _backbone_points(self):
+        """The trace's measured backbone on non-overlapping windows (computed once)."""
+        if not hasattr(self, "_bb_points"):
+            from .signature import backbone_points
+            self._bb_points = backbone_points(self.t, self.x, self.f0)
+        return self._bb_points
+
     def effect_value(self, trial: Trial, name: str) -> dict:
         """{value, unit, stderr, z, range, in_range, extra...} of an effect in ``trial``.
 
-        ``second_mode`` is in range only with its frequency at the model's f2
+        An amplitude-dependent effect also carries ``signature``: whether the
+        measured backbone resolves the change of damping ratio or frequency it
+        predicts (:func:`matcal.diagnose.signature.resolved`; unresolved, it
+        does not matter). ``second_mode`` is in range only with its frequency at the model's f2
         (when known) and never at a harmonic k f1 of the fitted mode.
         """
         eff = REGISTRY[name]
@@ -378,6 +388,9 @@ class DecayDiagnosis:
                "z": abs(p.value - null) / se if se > 0 else math.inf,
                "max_correlation": _max_corr(trial.result, pn), "range": (lo, hi),
                "in_range": bool(lo <= p.value <= hi)}
+        if eff.needs == "amplitude_change":      # its own signature on the measured backbone
+            from .signature import resolved
+            out["signature"] = resolved(name, trial.params, self._backbone_points())
         if name == "second_mode":
             f2 = trial.params["mode2_hz"]
             f2_se = trial.result.budget["mode2_hz"]["statistical"].stderr

@@ -15,7 +15,10 @@ Algorithm (:func:`run_loop`)::
               this set-up (matcal.diagnose.registry);
           (c) material: it moves a main parameter (E; damping ratio,
               frequency) by more than its ci95 half-width, or the residual it
-              explains, sqrt(rms0^2 - rms1^2), exceeds the noise floor;
+              explains, sqrt(rms0^2 - rms1^2), exceeds the noise floor; and an
+              amplitude-dependent decay effect's own signature (the change of
+              damping ratio / frequency with amplitude it predicts) is resolved
+              by the measured backbone (matcal.diagnose.signature);
         the decisive refits are compared with each other by BIC on one count of
         effective points (the smallest of theirs);
         verdict of the round, among the decisive and material refits:
@@ -24,7 +27,8 @@ Algorithm (:func:`run_loop`)::
           an admissible rival within AMBIGUITY_DBIC -> ambiguous (both listed
               with the parameter range over them; ``after`` is the better
               fit), stop;
-          decisive but immaterial only -> below the noise floor, stop;
+          the best decisive refit immaterial and no material one within
+              AMBIGUITY_DBIC of it -> below the noise floor, stop;
           else the best is named, current = its refit
     structure = assess_structure(current residual)  # runs + Ljung-Box vs noise floor
 
@@ -175,6 +179,9 @@ class Diagnosis:
             words.append(f"No single admissible effect can be named (residual RMS "
                          f"{self.before.rms:.3g} -> {self.after.rms:.3g} {u}, noise floor "
                          f"{self.structure_after.noise_floor:.3g} {u}).")
+        elif self.below_floor:
+            words.append(f"No effect is named (residual RMS {self.before.rms:.3g} {u}, noise "
+                         f"floor {self.structure_before.noise_floor:.3g} {u}).")
         else:
             words.append(f"No effect of the vocabulary improves the fit significantly "
                          f"(residual RMS {self.before.rms:.3g} {u}, noise floor "
@@ -185,6 +192,13 @@ class Diagnosis:
                          f"residual about equally well (one view cannot tell them apart); "
                          f"over their refits {ps}.")
         for b in self.below_floor:
+            sig = b.get("signature")
+            if sig is not None and not sig.get("resolved", True):
+                words.append(f"Not resolved: {b['name']} lowers the residual by "
+                             f"{b['explained_rms']:.2g} {u} RMS, but the change of damping "
+                             "ratio and frequency with amplitude it predicts is below what the "
+                             "measured backbone resolves (not named).")
+                continue
             words.append(f"Structure below the noise floor: {b['name']} would explain only "
                          f"{b['explained_rms']:.2g} {u} RMS (noise floor {b['noise_floor']:.2g} {u}) "
                          "and moves no fitted parameter beyond its uncertainty (not named).")
@@ -291,7 +305,7 @@ def effective_frames(segments) -> float:
     return m / (1.0 + (m - 1) * rho)
 
 
-def _matters(problem, current, trial, floor) -> dict:
+def _matters(problem, current, trial, floor, ev=None) -> dict:
     """Does ``trial`` change something that counts? (naming rule c)
 
     It must move a main fitted parameter (E; damping ratio or frequency) by
@@ -310,10 +324,14 @@ def _matters(problem, current, trial, floor) -> dict:
     explained = math.sqrt(max(current.rms ** 2 - trial.rms ** 2, 0.0))
     by_params = any(v["shift_over_ci95"] > 1.0 for v in shifts.values())
     by_residual = bool(floor > 0 and explained > floor)
-    return {"parameter_shift": shifts, "residual_drop": current.rms - trial.rms,
-            "explained_rms": explained, "noise_floor": floor,
-            "matters": bool(by_params or by_residual),
-            "by": [w for w, ok in (("parameters", by_params), ("residual", by_residual)) if ok]}
+    sig = (ev or {}).get("signature")
+    out = {"parameter_shift": shifts, "residual_drop": current.rms - trial.rms,
+           "explained_rms": explained, "noise_floor": floor,
+           "matters": bool((by_params or by_residual) and (sig is None or sig["resolved"])),
+           "by": [w for w, ok in (("parameters", by_params), ("residual", by_residual)) if ok]}
+    if sig is not None:
+        out["signature"] = sig
+    return out
 
 
 def _refits(problem, current, chosen, cands, rnd, threshold, z_min, floor, trials, min_floor):
@@ -350,7 +368,7 @@ def _refits(problem, current, chosen, cands, rnd, threshold, z_min, floor, trial
         mc = ev.get("max_correlation", 0.0)
         decisive = bool(dbic < threshold and dbic_floor < threshold and ev["z"] > z_min
                         and mc < MAX_CORRELATION)
-        m = _matters(problem, current, t, _floor(t, min_floor))
+        m = _matters(problem, current, t, _floor(t, min_floor), ev)
         tr = {"round": rnd + 1, "name": name, "delta_bic": float(dbic),
               "delta_bic_floor": float(dbic_floor), "z": _finite(ev["z"]),
               "max_correlation": _finite(mc), "rms": t.rms, "value": _finite(ev["value"]),
@@ -381,7 +399,11 @@ def _decide(refits):
     for r in dec:
         r["score"] = n * math.log(max(r["trial"].rss, 1e-300)) + r["trial"].k * math.log(n)
     dec.sort(key=lambda r: r["score"])
-    material = [r for r in dec if r["matters"]["matters"]]
+    # a material refit counts only if it explains the residual about as well as the best
+    # decisive one: when the best explanation changes nothing that counts, a clearly
+    # worse one that happens to pass (c) is not the explanation either
+    material = [r for r in dec if r["matters"]["matters"]
+                and r["score"] < dec[0]["score"] + AMBIGUITY_DBIC]
     if not material:
         return "below_floor", dec[0], []
     possible = [r for r in material if r["ev"]["in_range"]]
@@ -443,7 +465,9 @@ def run_loop(problem, candidates=None, *, max_effects: int = MAX_EFFECTS,
             below.append({"name": best["name"], "delta_bic": float(best["dbic"]),
                           "residual_drop": _finite(best["matters"]["residual_drop"]),
                           "explained_rms": _finite(best["matters"]["explained_rms"]),
-                          "noise_floor": _finite(best["matters"]["noise_floor"])})
+                          "noise_floor": _finite(best["matters"]["noise_floor"]),
+                          **({"signature": best["matters"]["signature"]}
+                             if "signature" in best["matters"] else {})})
             break
         if verdict == "out_of_range":
             impossible.append({"name": best["name"], "value": _finite(best["ev"]["value"]),
@@ -471,6 +495,8 @@ def run_loop(problem, candidates=None, *, max_effects: int = MAX_EFFECTS,
                            "residual_drop": _finite(m["residual_drop"]),
                            "explained_rms": _finite(m["explained_rms"]),
                            "noise_floor": _finite(m["noise_floor"]), "matters_by": m["by"]}
+        if "signature" in m:
+            extra["passed"]["signature"] = m["signature"]
         effects.append(EffectFound(name, ev["value"], ev["unit"], ev["stderr"], dbic, extra))
     sb = _structure(base, min_floor)
     return Diagnosis(tuple(effects), base, current, sb, sa, bool(sa.structured or impossible),

@@ -1,0 +1,115 @@
+"""Does the measured backbone resolve an amplitude-dependent effect's own signature?
+
+An amplitude-dependent decay effect (``air_drag``, ``coulomb_friction``,
+``backbone``) is a physical claim about how the decay's *local* damping ratio
+and frequency depend on the amplitude ``A``: cycle-averaged, the envelope
+obeys ``-dA/dt = zeta w A + b A^2 + f + rate(A)`` and the phase runs at
+``w_d (1 + dfreq(A))`` (:mod:`matcal.diagnose.decayterms`), so the effect adds
+
+    d_zeta(A) = (b A^2 + f + rate(A)) / (w A),     d_f(A) = f_d dfreq(A)
+
+to the equivalent damping ratio and the frequency at amplitude ``A``. The
+record shows that dependence as its measured backbone (cycle by cycle,
+:func:`matcal.fit.cycles.signal_backbone`). A global refit of the whole
+trace can lower its residual by a trend far below what the cycle-by-cycle
+analysis resolves -- e.g. a phase drift over the record from a close mode's
+beat or a slow drift, which a global fit cannot tell from a frequency that
+depends on amplitude. Such a claim does not *matter*: the effect's own
+signature must stand out of the measured backbone.
+
+:func:`resolved` fits the effect's predicted shape to the measured backbone,
+``y(A) = c + s g(A)`` with ``g`` the predicted ``d_zeta`` or ``d_f`` and one
+scale ``s`` (``s = 1`` is the effect as the refit found it), weighted least
+squares over backbone points from non-overlapping windows with variance
+``~ 1/A^2`` (the per-cycle estimates' noise is the measurement noise over
+the amplitude). The signature is resolved when the predicted change is
+larger than its 95 % uncertainty on the backbone, ``1.96 se(s) < 1``, for
+the damping ratio or for the frequency.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import registry
+
+__all__ = ["backbone_points", "predicted_change", "resolved", "Z95"]
+
+#: two-sided 95 % normal quantile.
+Z95 = 1.959963984540054
+#: backbone points are local fits over 2 * HALF_WINDOW + 1 extrema (matcal.fit.cycles).
+HALF_WINDOW = 2
+
+
+def backbone_points(t_s: np.ndarray, x: np.ndarray, f_hz: float) -> dict | None:
+    """Measured backbone of a one-mode signal on non-overlapping windows.
+
+    Returns ``{"amplitude", "frequency_hz", "damping_ratio"}`` ((m,) ndarrays)
+    or None when fewer than 6 independent points exist.
+    """
+    from ..fit.cycles import signal_backbone
+
+    x = np.asarray(x, float)
+    bb = signal_backbone(np.asarray(t_s, float), x - np.median(x), f_hz, half_window=HALF_WINDOW)
+    step = 2 * HALF_WINDOW + 1
+    a, f, z = bb.amplitude[::step], bb.frequency_hz[::step], bb.damping_ratio[::step]
+    ok = np.isfinite(a) & np.isfinite(f) & np.isfinite(z) & (a > 0)
+    if ok.sum() < 6:
+        return None
+    return {"amplitude": a[ok], "frequency_hz": f[ok], "damping_ratio": z[ok]}
+
+
+def predicted_change(name: str, p: dict, amplitude: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(d_zeta(A), d_f(A) in Hz) that effect ``name`` with the fitted parameters ``p`` adds."""
+    fd, z = p["frequency_hz"], p["damping_ratio"]
+    w = 2 * math.pi * fd / math.sqrt(max(1 - z * z, 1e-12))
+    h = registry.hook(name)(p, w)
+    A = np.asarray(amplitude, float)
+    rate = h.get("drag_b", 0.0) * A * A + h.get("fric_f", 0.0)
+    if "rate" in h:
+        rate = rate + np.asarray(h["rate"](A), float)
+    dz = rate / (w * A)
+    df = fd * np.asarray(h["dfreq"](A), float) if "dfreq" in h else np.zeros_like(A)
+    return dz, df
+
+
+def _scale_stderr(y: np.ndarray, g: np.ndarray, wgt: np.ndarray) -> float:
+    """stderr of ``s`` in the weighted fit ``y = c + s g`` (inf when ``g`` is flat)."""
+    if not np.ptp(g) > 0:
+        return math.inf
+    sw = np.sqrt(wgt)
+    M = np.column_stack([np.ones_like(g), g]) * sw[:, None]
+    coef, *_ = np.linalg.lstsq(M, y * sw, rcond=None)
+    r = y * sw - M @ coef
+    dof = max(y.size - 2, 1)
+    try:
+        cov = float(r @ r) / dof * np.linalg.inv(M.T @ M)
+    except np.linalg.LinAlgError:
+        return math.inf
+    return float(math.sqrt(max(cov[1, 1], 0.0)))
+
+
+def resolved(name: str, p: dict, points: dict | None) -> dict:
+    """Does the measured backbone ``points`` resolve effect ``name`` (parameters ``p``)?
+
+    Returns ``{"resolved", "damping_ratio", "frequency_hz"}``: per quantity
+    the predicted change over the measured amplitudes (``change``) and its
+    95 % resolution on the backbone (``resolution`` = 1.96 se(s) x change),
+    and their ratio. Without a measured backbone the check cannot speak and
+    ``resolved`` is True.
+    """
+    if points is None:
+        return {"resolved": True, "reason": "no measured backbone"}
+    A = points["amplitude"]
+    dz, df = predicted_change(name, p, A)
+    wgt = (A / A.max()) ** 2
+    out = {"resolved": False}
+    for key, g in (("damping_ratio", dz), ("frequency_hz", df)):
+        change = float(np.ptp(g))
+        se = _scale_stderr(points[key], g, wgt)
+        res = Z95 * se * change if math.isfinite(se) else math.inf
+        ratio = change / res if res > 0 else (math.inf if change > 0 else 0.0)
+        out[key] = {"change": change, "resolution": res, "ratio": ratio}
+        out["resolved"] = bool(out["resolved"] or ratio > 1.0)
+    return out

@@ -1,0 +1,79 @@
+"""matcal.diagnose.signature: an amplitude effect is named only if the measured backbone
+resolves the change of damping ratio / frequency it predicts."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from matcal.diagnose import diagnose_decay
+from matcal.diagnose.signature import predicted_change, resolved
+from matcal.fit.trace import analyse_trace, read_trace
+
+BAR = Path(__file__).resolve().parents[1] / "data" / "traces" / "ladisk_bar_accel.csv"
+
+
+def _params(kappa, z1=0.0, n=2.0):
+    return {"frequency_hz": 100.0, "damping_ratio": 0.01, "amplitude_mm": 10.0,
+            "backbone_shift": kappa, "backbone_damping": z1, "backbone_exponent": n}
+
+
+def _points(p, sigma_f, sigma_z, seed):
+    """A measured backbone following ``p``'s prediction, per-point noise ~ 1/A."""
+    rng = np.random.default_rng(seed)
+    A = 10.0 * np.exp(-np.linspace(0.0, 2.5, 60))
+    dz, df = predicted_change("backbone", p, A)
+    s = A.max() / A
+    return {"amplitude": A,
+            "frequency_hz": 100.0 + df + sigma_f * s * rng.standard_normal(A.size),
+            "damping_ratio": 0.01 + dz + sigma_z * s * rng.standard_normal(A.size)}
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_a_change_well_above_the_backbone_scatter_is_resolved(seed):
+    p = _params(-0.01)                                   # 1 Hz over the record
+    sig = resolved("backbone", p, _points(p, sigma_f=0.01, sigma_z=1e-4, seed=seed))
+    assert sig["resolved"] and sig["frequency_hz"]["ratio"] > 5
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_a_change_far_below_the_backbone_scatter_is_not(seed):
+    p = _params(-1e-4)                                   # 0.01 Hz over the record
+    sig = resolved("backbone", p, _points(p, sigma_f=0.1, sigma_z=1e-4, seed=seed))
+    assert not sig["resolved"], sig
+    assert sig["frequency_hz"]["ratio"] < 1 and sig["damping_ratio"]["change"] == 0.0
+
+
+def test_predicted_change_of_drag_and_friction():
+    """Drag: zeta_eq = zeta + (4/3pi) c_d A (grows with A); friction: 2 mu / (pi w^2 A)."""
+    A = np.array([1.0, 2.0, 4.0])
+    p = {"frequency_hz": 10.0, "damping_ratio": 0.0, "air_drag_per_mm": 0.01, "coulomb_mm_s2": 5.0}
+    w = 2 * math.pi * 10.0
+    dz, df = predicted_change("air_drag", p, A)
+    np.testing.assert_allclose(dz, 4 * 0.01 * A / (3 * math.pi))
+    assert not df.any()
+    dz, _ = predicted_change("coulomb_friction", p, A)
+    np.testing.assert_allclose(dz, 2 * 5.0 / (math.pi * w * w * A))
+
+
+def test_no_backbone_no_verdict():
+    assert resolved("backbone", _params(-0.01), None)["resolved"]
+
+
+def test_steel_bar_gets_no_backbone_for_a_shift_it_cannot_resolve():
+    """data/traces/ladisk_bar_accel.csv, band 670:720: a global refit finds a 0.006 %
+    hardening, a 0.035 Hz change over the record where the cycle-by-cycle backbone
+    resolves ~0.2 Hz: not named, listed under below_noise_floor with its signature."""
+    tr = read_trace(BAR)
+    an = analyse_trace(tr.t_s, tr.x, band=(670.0, 720.0), kind=tr.kind, unit=tr.unit)
+    d = diagnose_decay(an.t_s, an.signal, f0_hz=an.frequency_hz, zeta0=an.damping_ratio,
+                       unit=an.unit)
+    assert not d.effects, d.summary()
+    below = {b["name"]: b for b in d.below_floor}
+    assert "backbone" in below, d.summary()
+    sig = below["backbone"]["signature"]
+    assert not sig["resolved"] and sig["frequency_hz"]["ratio"] < 0.5
+    # the plain fit stays the record's: nothing corrected
+    assert d.after is d.before
