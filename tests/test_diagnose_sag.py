@@ -197,21 +197,21 @@ def test_named_effect_says_how_it_passed(spec):
     assert sh["after"] == pytest.approx(d.after.params["E"])
 
 
-def test_taper_record_uncertainty_covers_the_plain_fit(spec):
-    """A taper: the loop names a curvature (low confidence) and then finds only an
-    impossible clamp rotation for what is left -- it cannot decide, so the record's E
-    (the refit's) carries an uncertainty that covers the plain fit's E too."""
+def test_taper_record_keeps_the_plain_fit(spec):
+    """A taper: the curvature that lowers most of its residual leaves structure and
+    the strip's root, middle and tip parts still need different moduli, so it is not
+    named (``inconsistent``); the record's E is the plain fit's, not a refit with an
+    effect the data contradict."""
     from matcal.diagnose.best import sag_result
     from matcal.fit.modulus import SagProblem
     s, xy = truth_sag(spec, E_TRUE, taper=0.3)
     prob = SagProblem(measure(s, xy, noise=NOISE, seed=11, every=2), spec, model="rod")
     d = diagnose_sag(None, spec, problem=prob)
-    assert d.unexplained_structure and d.out_of_range
+    assert d.unexplained_structure and not d.effects, d.summary()
+    assert [c["name"] for c in d.inconsistent] == ["initial_curvature"]
     res = sag_result(d, d.before.state)
-    E, (lo, hi) = res.params["E"].value, res.params["E"].ci95
-    assert E == pytest.approx(d.after.params["E"])
-    assert lo <= d.before.params["E"] <= hi and lo <= E <= hi
-    assert "ambiguity" in res.budget["E"]
+    assert res.params["E"].value == pytest.approx(d.before.params["E"])
+    assert abs(res.params["E"].value / E_TRUE - 1) < 0.05        # the plain fit: +2.8 %
     # a clean diagnosis is left alone
     c = diagnose_sag(measure(*_case(spec, "parallax")[:2], noise=NOISE, seed=11, every=2), spec,
                      model="rod")

@@ -41,7 +41,8 @@ def ambiguity_spread(diag, name: str, value: float) -> float:
         lohi = a.get("parameters", {}).get(name)
         if lohi is not None:
             d = max(d, abs(lohi[0] - value), abs(lohi[1] - value))
-    if diag.effects and diag.unexplained_structure and (diag.out_of_range or diag.ambiguous):
+    if diag.effects and diag.unexplained_structure and (
+            diag.out_of_range or diag.ambiguous or getattr(diag, "inconsistent", ())):
         v0 = diag.before.result.params.get(name)
         if v0 is not None and math.isfinite(v0.value):
             d = max(d, abs(v0.value - value))

@@ -126,6 +126,12 @@ class SagDiagnosis:
         pred = r + J @ step
         return _split_like(pred, current.segments, self.problem, f), len(names)
 
+    def consistency(self, trial: Trial) -> dict | None:
+        """E of the root and tip parts of the centerline in ``trial``, and their z
+        (:func:`matcal.diagnose.consistency.split_modulus`)."""
+        from .consistency import split_modulus
+        return split_modulus(self.problem, trial.state)
+
     def main_parameters(self, trial: Trial) -> dict:
         """``{"E": (value, ci95 half-width)}``: what an effect must move to matter.
 

@@ -45,18 +45,16 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass, field
 
 from ..errors import MatcalError
+from .outcome import SIGNAL_UNITS, Diagnosis, EffectFound, _finite  # noqa: F401 (re-exported)
 from .stats import Structure, assess_structure, effective_n
 
 __all__ = ["EffectFound", "Diagnosis", "run_loop", "effective_frames", "DBIC_THRESHOLD", "Z_MIN",
-           "MAX_EFFECTS"]
+           "MAX_EFFECTS", "SIGNAL_UNITS"]
 
 log = logging.getLogger(__name__)
 
-#: how the texts name the unit of a trace that has none (= matcal.diagnose.effects.SIGNAL_UNITS).
-SIGNAL_UNITS = "signal units"
 DBIC_THRESHOLD = -10.0
 Z_MIN = 3.0
 MAX_EFFECTS = 3
@@ -68,169 +66,6 @@ MAX_REFITS = 3
 AMBIGUITY_DBIC = 6.0
 #: an effect whose parameter correlates more than this with another is not separable.
 MAX_CORRELATION = 0.98
-
-
-@dataclass(frozen=True)
-class EffectFound:
-    """An effect the diagnosis added: value in ``unit`` with stderr, and its delta BIC.
-
-    ``extra["confidence"]`` is ``"high"`` when the final residual is at the
-    noise floor without structure, ``"low"`` when structure remains (then the
-    model is still wrong and the BIC evidence for the effect is not reliable).
-    """
-
-    name: str
-    value: float
-    unit: str
-    stderr: float
-    delta_bic: float
-    extra: dict = field(default_factory=dict)
-
-    def to_dict(self) -> dict:
-        d = {"name": self.name, "value": float(self.value), "unit": self.unit,
-             "stderr": _finite(self.stderr), "delta_bic": float(self.delta_bic)}
-        d.update({k: _finite_deep(v) for k, v in self.extra.items()})
-        return d
-
-
-@dataclass(frozen=True)
-class Diagnosis:
-    """Outcome of the loop; :meth:`to_record` is the record's ``diagnosis`` block.
-
-    Attributes
-    ----------
-    effects : tuple of EffectFound (in the order they were added)
-    before, after : Trial
-        Plain fit and final fit.
-    structure_before, structure_after : Structure
-    unexplained_structure : bool
-        What is left still exceeds the noise floor with structure.
-    trials : tuple of dict
-        Every candidate tried: round, name, delta_bic, z, accepted.
-    kind : "sag" or "decay"
-    ambiguous : tuple of dict
-        Look-alike effects that explain the residual about equally well:
-        names, dBIC, values, and the range of the main parameters over their
-        refits (``after`` is the best of them).
-    below_floor : tuple of dict
-        Decisive effects that change nothing that counts (structure below the
-        noise floor, reported as such).
-    out_of_range : tuple of dict
-        The best explanation needed a physically impossible value: not named,
-        ``unexplained_structure`` is True.
-    unit : str
-        The residual's unit ("mm" for centerlines and video traces, "s" for the
-        prestress check, a sensor trace's unit, "" for a trace without one).
-        Record keys carry it (``residual_rms_<unit>``, ``noise_floor_<unit>``;
-        plain ``residual_rms`` / ``noise_floor`` when it is ""); the texts
-        say "signal units" for "".
-    """
-
-    effects: tuple
-    before: object
-    after: object
-    structure_before: Structure
-    structure_after: Structure
-    unexplained_structure: bool
-    trials: tuple
-    kind: str
-    unit: str = "mm"
-    ambiguous: tuple = ()
-    below_floor: tuple = ()
-    out_of_range: tuple = ()
-
-    def _key(self, name: str) -> str:
-        return f"{name}_{self.unit}" if self.unit else name
-
-    def _block(self, trial) -> dict:
-        out = {self._key("residual_rms"): trial.rms,
-               "parameters": {k: float(v) for k, v in trial.summary.items()}}
-        if self.unit != "mm":
-            out["residual_unit"] = self.unit
-        return out
-
-    def to_record(self) -> dict:
-        """``{effects, before, after, unexplained_structure, ...}`` (contract keys + extras)."""
-        return {"effects": [e.to_dict() for e in self.effects],
-                "before": self._block(self.before), "after": self._block(self.after),
-                "unexplained_structure": bool(self.unexplained_structure),
-                self._key("noise_floor"): _finite(self.structure_after.noise_floor),
-                "unit": self.unit,
-                "structure": {"before": self.structure_before.to_dict(),
-                              "after": self.structure_after.to_dict()},
-                "ambiguous": _finite_deep(list(self.ambiguous)),
-                "below_noise_floor": _finite_deep(list(self.below_floor)),
-                "out_of_range": _finite_deep(list(self.out_of_range)),
-                "tried": list(self.trials), "summary": self.summary()}
-
-    def summary(self) -> str:
-        """Plain words: what was found and how sure we are."""
-        u = self.unit or SIGNAL_UNITS
-        words = []
-        if self.effects:
-            for e in self.effects:
-                words.append(f"{e.name} = {e.value:.4g} ± {e.stderr:.2g} {e.unit} "
-                             f"(BIC lower by {-e.delta_bic:.0f}, "
-                             f"{e.extra.get('confidence', 'high')} confidence)")
-            words = ["found " + "; ".join(words) + "."]
-            words.append(f"Residual RMS {self.before.rms:.3g} -> {self.after.rms:.3g} {u} "
-                         f"(noise floor {self.structure_after.noise_floor:.3g} {u}).")
-        elif self.ambiguous or self.out_of_range:
-            words.append(f"No single admissible effect can be named (residual RMS "
-                         f"{self.before.rms:.3g} -> {self.after.rms:.3g} {u}, noise floor "
-                         f"{self.structure_after.noise_floor:.3g} {u}).")
-        elif self.below_floor:
-            words.append(f"No effect is named (residual RMS {self.before.rms:.3g} {u}, noise "
-                         f"floor {self.structure_before.noise_floor:.3g} {u}).")
-        else:
-            words.append(f"No effect of the vocabulary improves the fit significantly "
-                         f"(residual RMS {self.before.rms:.3g} {u}, noise floor "
-                         f"{self.structure_before.noise_floor:.3g} {u}).")
-        for a in self.ambiguous:
-            ps = ", ".join(f"{k} {v[0]:.4g}..{v[1]:.4g}" for k, v in a["parameters"].items())
-            words.append(f"Ambiguous between {' and '.join(a['names'])}: they explain the "
-                         f"residual about equally well (one view cannot tell them apart); "
-                         f"over their refits {ps}.")
-        for b in self.below_floor:
-            sig = b.get("signature")
-            if sig is not None and not sig.get("resolved", True):
-                words.append(f"Not resolved: {b['name']} lowers the residual by "
-                             f"{b['explained_rms']:.2g} {u} RMS, but the change of damping "
-                             "ratio and frequency with amplitude it predicts is below what the "
-                             "measured backbone resolves (not named).")
-                continue
-            words.append(f"Structure below the noise floor: {b['name']} would explain only "
-                         f"{b['explained_rms']:.2g} {u} RMS (noise floor {b['noise_floor']:.2g} {u}) "
-                         "and moves no fitted parameter beyond its uncertainty (not named).")
-        for o in self.out_of_range:
-            un = "" if o["unit"] in ("1", "") else f" {o['unit']}"
-            words.append(f"A refit needs {o['name']} = {o['value']:.4g}{un}, outside its "
-                         f"physical range [{_fmt(o['range'][0])}, {_fmt(o['range'][1])}]: not named.")
-        if self.unexplained_structure:
-            words.append("The remaining residual still has structure above the noise floor: "
-                         "the model lacks something outside the vocabulary.")
-        else:
-            words.append("What remains is consistent with measurement noise.")
-        return " ".join(words)
-
-
-def _fmt(v) -> str:
-    return "inf" if v is None else f"{v:.4g}"
-
-
-def _finite_deep(v):
-    """Floats -> finite or None, through dicts, lists and tuples."""
-    if isinstance(v, dict):
-        return {k: _finite_deep(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_finite_deep(x) for x in v]
-    if isinstance(v, float):
-        return _finite(v)
-    return v
-
-
-def _finite(v):
-    return float(v) if v is not None and math.isfinite(v) else None
 
 
 def _floor(trial, min_floor):
@@ -432,6 +267,28 @@ def _ambiguity(best, rivals, problem) -> dict:
             "best": best["name"]}
 
 
+def _inconsistent(problem, current, best, min_floor) -> dict | None:
+    """The named refit leaves structure and an inconsistent main parameter -> why; else None.
+
+    Only for problems with a ``consistency(trial)`` check (the sag: E of the
+    root, middle and tip parts, :mod:`matcal.diagnose.consistency`). An effect
+    whose refit is white is not questioned; one that leaves structure must
+    also make the modulus agree along the strip (chi^2 p >= CONSISTENCY_P),
+    else it is not the explanation.
+    """
+    from .consistency import CONSISTENCY_P
+    if not hasattr(problem, "consistency") or not _structure(best["trial"], min_floor).structured:
+        return None
+    c = problem.consistency(best["trial"])
+    if c is None or not c["p"] < CONSISTENCY_P:
+        return None
+    c0 = problem.consistency(current)
+    return {"name": best["name"], "value": _finite(best["ev"]["value"]),
+            "unit": best["ev"]["unit"], "delta_bic": float(best["dbic"]),
+            "E_parts": c["E_parts"], "chi2": c["chi2"], "p": c["p"],
+            "chi2_before": None if c0 is None else c0["chi2"]}
+
+
 def run_loop(problem, candidates=None, *, max_effects: int = MAX_EFFECTS,
              threshold: float = DBIC_THRESHOLD, z_min: float = Z_MIN, declared=(),
              min_floor: float = 0.0) -> Diagnosis:
@@ -453,7 +310,7 @@ def run_loop(problem, candidates=None, *, max_effects: int = MAX_EFFECTS,
     cands = [c for c in (candidates or problem.candidates()) if c not in declared]
     base = problem.fit(tuple(declared))
     current, chosen, found, trials = base, list(declared), [], []
-    ambiguous, below, impossible = [], [], []
+    ambiguous, below, impossible, inconsistent = [], [], [], []
     for rnd in range(max_effects):
         floor = _floor(current, min_floor)
         refits = _refits(problem, current, chosen, cands, rnd, threshold, z_min, floor, trials,
@@ -474,6 +331,12 @@ def run_loop(problem, candidates=None, *, max_effects: int = MAX_EFFECTS,
                                "unit": best["ev"]["unit"], "delta_bic": float(best["dbic"]),
                                "range": [_finite(v) for v in best["ev"]["range"]]})
             break
+        if verdict == "named":
+            bad = _inconsistent(problem, current, best, min_floor)
+            if bad is not None:
+                best["record"]["consistency"] = bad
+                inconsistent.append(bad)
+                break
         best["record"]["accepted"] = True
         current = best["trial"]
         if verdict == "ambiguous":
@@ -499,6 +362,7 @@ def run_loop(problem, candidates=None, *, max_effects: int = MAX_EFFECTS,
             extra["passed"]["signature"] = m["signature"]
         effects.append(EffectFound(name, ev["value"], ev["unit"], ev["stderr"], dbic, extra))
     sb = _structure(base, min_floor)
-    return Diagnosis(tuple(effects), base, current, sb, sa, bool(sa.structured or impossible),
-                     tuple(trials), problem.kind, problem.unit, tuple(ambiguous), tuple(below),
-                     tuple(impossible))
+    return Diagnosis(tuple(effects), base, current, sb, sa,
+                     bool(sa.structured or impossible or inconsistent), tuple(trials),
+                     problem.kind, problem.unit, tuple(ambiguous), tuple(below),
+                     tuple(impossible), tuple(inconsistent))
