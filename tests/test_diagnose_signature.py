@@ -58,6 +58,17 @@ def test_predicted_change_of_drag_and_friction():
     np.testing.assert_allclose(dz, 2 * 5.0 / (math.pi * w * w * A))
 
 
+@pytest.mark.parametrize("seed", [0, 1])
+def test_a_damping_only_effect_is_not_gated(seed):
+    """Air drag claims no frequency change: the local damping resolution is reported but
+    does not decide (the global fit resolves a damping trend better)."""
+    p = {"frequency_hz": 100.0, "damping_ratio": 0.01, "air_drag_per_mm": 1e-6}
+    pts = _points(_params(0.0), sigma_f=0.1, sigma_z=1e-3, seed=seed)
+    sig = resolved("air_drag", p, pts)
+    assert sig["gate"] is None and sig["resolved"]
+    assert sig["damping_ratio"]["ratio"] < 1 and sig["frequency_hz"]["change"] == 0.0
+
+
 def test_no_backbone_no_verdict():
     assert resolved("backbone", _params(-0.01), None)["resolved"]
 

@@ -68,4 +68,51 @@ def test_plan_says_which_pairs_one_photo_cannot_tell_apart(spec):
     assert len(d) == 2 and len(d[1]["overhangs_mm"]) == 2
     for pair in d[0]["look_alikes"]:
         assert pair["remedy"] and len(pair["names"]) == 2
-        assert pair["separation"] < 10
+        assert pair["separation"] < 6
+
+
+def _loop_on_clamp_spring(L, clamp_k, seed):
+    """A compliant clamp on an ``L`` mm overhang; (specimen, root angle deg, Diagnosis)."""
+    import math
+    from conftest import make_specimen
+    from matcal.diagnose import diagnose_sag
+    from test_fit_modulus import measure, truth_sag
+    spec = make_specimen("sag", geometry={"clamp_mm": 105.0 - L})
+    s, xy = truth_sag(spec, 1e6, clamp_k=clamp_k)
+    root = math.degrees(math.atan2(xy[1, 1] - xy[0, 1], xy[1, 0] - xy[0, 0]))
+    return spec, root, diagnose_sag(measure(s, xy, noise=0.05, seed=seed, every=2), spec,
+                                    model="rod")
+
+
+def _separation_at(la, a, b, size_deg):
+    """The look-alike matrix's separation of a / b at ``size_deg`` (it goes as size^2)."""
+    i, j = _ij(la, a, b)
+    return la.separation[i, j] * size_deg ** 2
+
+
+@pytest.mark.parametrize("L,clamp_k,seed", [(50.0, 1.0, 3), (50.0, 2.0, 4),
+                                            pytest.param(50.0, 1.0, 4, marks=pytest.mark.slow)])
+def test_the_loop_calls_ambiguous_what_the_plan_calls_look_alike(L, clamp_k, seed):
+    """A 50 mm overhang, root turned by 0.9-1.7 deg (a tilt of that size is admissible):
+    the plan's matrix puts clamp_rotation ~ gravity_tilt below the ambiguity margin and
+    the loop reports exactly that pair as ambiguous, E over both covering the truth."""
+    from matcal.diagnose.loop import AMBIGUITY_DBIC
+    spec, root, d = _loop_on_clamp_spring(L, clamp_k, seed)
+    la = look_alikes(spec, 1e6, (L,), sigma_mm=0.05)
+    assert _separation_at(la, "clamp_rotation", "gravity_tilt", root) < AMBIGUITY_DBIC
+    assert ("clamp_rotation", "gravity_tilt") in [(a, b) for a, b, _, _ in la.pairs()]
+    assert not d.effects, d.summary()
+    assert [set(a["names"]) for a in d.ambiguous] == [{"clamp_rotation", "gravity_tilt"}]
+    lo, hi = d.ambiguous[0]["parameters"]["E"]
+    assert lo < 1.01e6 and hi > 0.99e6
+
+
+@pytest.mark.slow
+def test_the_loop_names_what_the_plan_separates():
+    """The specimen's own 88 mm overhang, root turned by ~6 deg: the matrix' separation at
+    that size is far above the margin and the loop names clamp_rotation, no ambiguity."""
+    from matcal.diagnose.loop import AMBIGUITY_DBIC
+    spec, root, d = _loop_on_clamp_spring(105.0 - 16.7, 0.5, 11)
+    la = look_alikes(spec, 1e6, sigma_mm=0.05)
+    assert _separation_at(la, "clamp_rotation", "gravity_tilt", root) > 3 * AMBIGUITY_DBIC
+    assert [e.name for e in d.effects] == ["clamp_rotation"] and not d.ambiguous

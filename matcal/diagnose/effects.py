@@ -378,10 +378,10 @@ class DecayDiagnosis:
     def effect_value(self, trial: Trial, name: str) -> dict:
         """{value, unit, stderr, z, range, in_range, extra...} of an effect in ``trial``.
 
-        An amplitude-dependent effect also carries ``signature``: whether the
-        measured backbone resolves the change of damping ratio or frequency it
-        predicts (:func:`matcal.diagnose.signature.resolved`; unresolved, it
-        does not matter). ``second_mode`` is in range only with its frequency at the model's f2
+        An amplitude-dependent effect also carries ``signature``: how far the
+        measured backbone resolves the change of damping ratio and frequency it
+        predicts (:func:`matcal.diagnose.signature.resolved`; a claimed
+        frequency change it does not resolve does not matter). ``second_mode`` is in range only with its frequency at the model's f2
         (when known) and never at a harmonic k f1 of the fitted mode.
         """
         eff = REGISTRY[name]

@@ -15,10 +15,10 @@ Algorithm (:func:`run_loop`)::
               this set-up (matcal.diagnose.registry);
           (c) material: it moves a main parameter (E; damping ratio,
               frequency) by more than its ci95 half-width, or the residual it
-              explains, sqrt(rms0^2 - rms1^2), exceeds the noise floor; and an
-              amplitude-dependent decay effect's own signature (the change of
-              damping ratio / frequency with amplitude it predicts) is resolved
-              by the measured backbone (matcal.diagnose.signature);
+              explains, sqrt(rms0^2 - rms1^2), exceeds the noise floor; and a
+              decay effect that claims a change of frequency with amplitude
+              (backbone) shows it in the cycle-by-cycle frequency of the
+              measured backbone (matcal.diagnose.signature);
         the decisive refits are compared with each other by BIC on one count of
         effective points (the smallest of theirs);
         verdict of the round, among the decisive and material refits:

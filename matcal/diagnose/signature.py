@@ -22,9 +22,14 @@ signature must stand out of the measured backbone.
 scale ``s`` (``s = 1`` is the effect as the refit found it), weighted least
 squares over backbone points from non-overlapping windows with variance
 ``~ 1/A^2`` (the per-cycle estimates' noise is the measurement noise over
-the amplitude). The signature is resolved when the predicted change is
-larger than its 95 % uncertainty on the backbone, ``1.96 se(s) < 1``, for
-the damping ratio or for the frequency.
+the amplitude). The change is resolved when it is larger than its 95 %
+uncertainty on the backbone, ``1.96 se(s) < 1``. The gate is the
+frequency: an effect that claims a change of frequency with amplitude
+(``backbone``) must show it in the cycle-by-cycle frequency. Damping-only
+effects (``air_drag``, ``coulomb_friction``) are not gated -- the global fit
+resolves a damping trend far better than 5-extremum local fits do (a drag
+2.5 times its decisive limit on a 60 fps video is below the local
+resolution, yet moves zeta by 7 %) -- but their numbers are reported.
 """
 from __future__ import annotations
 
@@ -93,7 +98,7 @@ def _scale_stderr(y: np.ndarray, g: np.ndarray, wgt: np.ndarray) -> float:
 def resolved(name: str, p: dict, points: dict | None) -> dict:
     """Does the measured backbone ``points`` resolve effect ``name`` (parameters ``p``)?
 
-    Returns ``{"resolved", "damping_ratio", "frequency_hz"}``: per quantity
+    Returns ``{"resolved", "gate", "damping_ratio", "frequency_hz"}``: per quantity
     the predicted change over the measured amplitudes (``change``) and its
     95 % resolution on the backbone (``resolution`` = 1.96 se(s) x change),
     and their ratio. Without a measured backbone the check cannot speak and
@@ -104,12 +109,16 @@ def resolved(name: str, p: dict, points: dict | None) -> dict:
     A = points["amplitude"]
     dz, df = predicted_change(name, p, A)
     wgt = (A / A.max()) ** 2
-    out = {"resolved": False}
+    out = {}
     for key, g in (("damping_ratio", dz), ("frequency_hz", df)):
         change = float(np.ptp(g))
         se = _scale_stderr(points[key], g, wgt)
         res = Z95 * se * change if math.isfinite(se) else math.inf
         ratio = change / res if res > 0 else (math.inf if change > 0 else 0.0)
         out[key] = {"change": change, "resolution": res, "ratio": ratio}
-        out["resolved"] = bool(out["resolved"] or ratio > 1.0)
+    # the gate: a claimed change of frequency with amplitude must show in the
+    # cycle-by-cycle frequency; a damping-only effect is judged by the global fit
+    claims_frequency = bool(np.ptp(df) > 0)
+    out["gate"] = "frequency_hz" if claims_frequency else None
+    out["resolved"] = bool(out["frequency_hz"]["ratio"] > 1.0) if claims_frequency else True
     return out

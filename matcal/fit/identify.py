@@ -13,7 +13,14 @@ and the offset cannot absorb. Between two effects:
 - ``separation``: with effect A present at a typical magnitude, the
   chi-square by which the best fit with B instead of A is worse than the
   fit with A, ``|(I - P_B) s_A a|^2 / sigma^2`` (min over A -> B and
-  B -> A): the BIC margin one photo gives between them at the stated noise.
+  B -> A): the BIC margin one photo gives between them at the stated noise
+  (both refits have the same parameter count). The diagnosis calls two
+  admissible refits ambiguous when their BIC differ by less than
+  ``AMBIGUITY_DBIC`` (6), so :meth:`LookAlikes.pairs` lists exactly the
+  pairs with a separation below it: what the loop will call ambiguous at
+  that size of effect, unless one of the two would need a value outside its
+  physical range (then physics tells them apart). The separation grows
+  with the square of the effect's size over the noise.
 
 The same matrix for two overhangs fitted jointly (one E and one set of
 effect values; the clamp's compliance -- root angle per unit root moment --
@@ -85,10 +92,15 @@ class LookAlikes:
     sigma_mm: float
     points_per_mm: float
 
-    def pairs(self, min_separation: float = 10.0, min_correlation: float = 0.0) -> list:
+    def pairs(self, min_separation: float | None = None, min_correlation: float = 0.0) -> list:
         """Pairs one measurement cannot tell apart at the typical magnitudes: separation
-        below ``min_separation`` (the loop's decisive BIC margin) and |correlation| at
-        least ``min_correlation``; ``(a, b, correlation, separation)``, most alike first."""
+        below ``min_separation`` (default: the diagnosis' ambiguity margin,
+        :data:`matcal.diagnose.loop.AMBIGUITY_DBIC` -- two admissible refits whose BIC
+        differ by less are reported ``ambiguous``) and |correlation| at least
+        ``min_correlation``; ``(a, b, correlation, separation)``, most alike first."""
+        if min_separation is None:
+            from ..diagnose.loop import AMBIGUITY_DBIC
+            min_separation = AMBIGUITY_DBIC
         out = []
         k = len(self.names)
         for i in range(k):

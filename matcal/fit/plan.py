@@ -131,11 +131,15 @@ def _look_alike_lines(las) -> list:
         return []
     one = las[0]
     L = one.overhangs_mm[0]
+    from ..diagnose.loop import AMBIGUITY_DBIC
     out = ["", f"look-alike effects in one sag photo at {L:.1f} mm overhang (separation: chi^2 "
-               f"margin at 1 % / 1 deg / 0.1 rad, {one.sigma_mm} mm noise; 10 is decisive)"]
+               f"margin at 1 % / 1 deg / 0.1 rad, {one.sigma_mm} mm noise, grows with the "
+               f"square of the effect; below {AMBIGUITY_DBIC:g} the diagnosis reports the pair "
+               "as ambiguous unless one value is physically impossible)"]
     pairs = one.pairs()
     if not pairs:
-        out.append("  none: every pair separates by more than 10 at these magnitudes")
+        out.append(f"  none: every pair separates by more than {AMBIGUITY_DBIC:g} at these "
+                   "magnitudes")
     for a, b, c, sep in pairs:
         same = " (same signature: no size of effect separates them)" \
             if abs(c) >= SAME_SIGNATURE else ""
