@@ -128,8 +128,8 @@ class SagDiagnosis:
 
     def consistency(self, trial: Trial) -> dict | None:
         """E of the root and tip parts of the centerline in ``trial``, and their z
-        (:func:`matcal.diagnose.consistency.split_modulus`)."""
-        from .consistency import split_modulus
+        (:func:`matcal.diagnose.checks.split_modulus`)."""
+        from .checks import split_modulus
         return split_modulus(self.problem, trial.state)
 
     def main_parameters(self, trial: Trial) -> dict:
@@ -371,7 +371,7 @@ class DecayDiagnosis:
     def _backbone_points(self):
         """The trace's measured backbone on non-overlapping windows (computed once)."""
         if not hasattr(self, "_bb_points"):
-            from .signature import backbone_points
+            from .checks import backbone_points
             self._bb_points = backbone_points(self.t, self.x, self.f0)
         return self._bb_points
 
@@ -380,7 +380,7 @@ class DecayDiagnosis:
 
         An amplitude-dependent effect also carries ``signature``: how far the
         measured backbone resolves the change of damping ratio and frequency it
-        predicts (:func:`matcal.diagnose.signature.resolved`; a claimed
+        predicts (:func:`matcal.diagnose.checks.resolved`; a claimed
         frequency change it does not resolve does not matter). ``second_mode`` is in range only with its frequency at the model's f2
         (when known) and never at a harmonic k f1 of the fitted mode.
         """
@@ -395,7 +395,7 @@ class DecayDiagnosis:
                "max_correlation": _max_corr(trial.result, pn), "range": (lo, hi),
                "in_range": bool(lo <= p.value <= hi)}
         if eff.needs == "amplitude_change":      # its own signature on the measured backbone
-            from .signature import resolved
+            from .checks import resolved
             out["signature"] = resolved(name, trial.params, self._backbone_points())
         if name == "second_mode":
             f2 = trial.params["mode2_hz"]

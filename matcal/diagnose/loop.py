@@ -18,7 +18,7 @@ Algorithm (:func:`run_loop`)::
               explains, sqrt(rms0^2 - rms1^2), exceeds the noise floor; and a
               decay effect that claims a change of frequency with amplitude
               (backbone) shows it in the cycle-by-cycle frequency of the
-              measured backbone (matcal.diagnose.signature);
+              measured backbone (matcal.diagnose.checks);
         the decisive refits are compared with each other by BIC on one count of
         effective points (the smallest of theirs);
         verdict of the round, among the decisive and material refits:
@@ -271,12 +271,12 @@ def _inconsistent(problem, current, best, min_floor) -> dict | None:
     """The named refit leaves structure and an inconsistent main parameter -> why; else None.
 
     Only for problems with a ``consistency(trial)`` check (the sag: E of the
-    root, middle and tip parts, :mod:`matcal.diagnose.consistency`). An effect
+    root, middle and tip parts, :mod:`matcal.diagnose.checks`). An effect
     whose refit is white is not questioned; one that leaves structure must
     also make the modulus agree along the strip (chi^2 p >= CONSISTENCY_P),
     else it is not the explanation.
     """
-    from .consistency import CONSISTENCY_P
+    from .checks import CONSISTENCY_P
     if not hasattr(problem, "consistency") or not _structure(best["trial"], min_floor).structured:
         return None
     c = problem.consistency(best["trial"])

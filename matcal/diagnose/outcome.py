@@ -68,7 +68,7 @@ class Diagnosis:
     inconsistent : tuple of dict
         The best explanation left structure and the modulus still disagreed
         between the root, middle and tip parts of the strip
-        (:mod:`matcal.diagnose.consistency`): not named,
+        (:mod:`matcal.diagnose.checks`): not named,
         ``unexplained_structure`` is True.
     unit : str
         The residual's unit ("mm" for centerlines and video traces, "s" for the
