@@ -14,6 +14,7 @@ Run from the repository root:
     python benchmarks/fsi.py bell-h [--t-end 0.2]            # the same, coarse vs medium mesh
     python benchmarks/fsi.py speed --case fin|bell [--steps 20]  # where the time goes, per sparse solver
     python benchmarks/fsi.py vortex --out RUN_DIR           # vortex.csv + vortex.png of a bell run, dI/dt vs F_z
+    python benchmarks/fsi.py piston [--resolution coarse]   # starting jet: formation number (Gharib et al. 3.6-4.5)
 
 Each prints the measured figures, the published reference and the relative
 error, and wall times next to turtleFSI's (facts.md: FSI1 31 965 dofs,
@@ -449,10 +450,34 @@ def vortex(args):
     print(f"wrote {run / 'vortex.csv'} and {run / 'vortex.png'}")
 
 
+def piston(args):
+    """Piston-cylinder starting jet (Re = 1000, L/D = 8): circulation discharged vs the leading ring's."""
+    from matcal.fsi.cases.piston import PistonSetup, run
+
+    setup = PistonSetup()
+
+    def progress(info, row):
+        t, ld, tot, ring, zc = row
+        print(f"  t={t:.3f} s L/D={ld:.2f} it={info.iterations} lu={info.factorized} {info.wall_s:.1f} s "
+              f"Gamma total {tot * 1e4:.3f} cm2/s, ring {ring * 1e4:.3f} cm2/s, cut z={zc * 1e3:.1f} mm",
+              file=sys.stderr, flush=True)
+
+    r = run(setup, args.resolution, progress)
+    ts = np.linspace(0.0, setup.stroke_s, 20001)
+    slug = float(np.trapezoid([0.5 * setup.velocity(t) ** 2 for t in ts], ts))
+    print(f"piston {args.resolution}: D = {setup.diameter * 1e3:.0f} mm, Re = "
+          f"{setup.u_piston * setup.diameter / setup.fluid.nu:.0f}, stroke L/D = {setup.stroke_ratio}, "
+          f"{r.n_dofs} unknowns, {len(r.t_s)} steps, {r.wall_s:.0f} s wall")
+    print(f"  final total circulation {r.total_m2_s[-1] * 1e4:.3f} cm2/s, leading ring {r.ring_m2_s[-1] * 1e4:.3f} "
+          f"cm2/s ({'separated at z = %.1f mm' % (r.z_cut_m[-1] * 1e3) if r.separated else 'not separated'}); "
+          f"slug model Gamma = int U_p^2/2 dt = {slug * 1e4:.3f} cm2/s")
+    print(f"  formation number L/D = {r.formation:.2f} (Gharib, Rambod & Shariff 1998: 3.6-4.5)")
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("what", choices=["dfg", "fsi1", "fsi2", "fsi3", "fin", "axi", "bell", "bell-dt", "bell-h",
-                                      "speed", "vortex"])
+                                      "speed", "vortex", "piston"])
     p.add_argument("--case", choices=["fin", "bell"], default="fin", help="speed: which coarse cycle")
     p.add_argument("--h", type=float, default=None, help="element size at the body, m")
     p.add_argument("--h-far", type=float, default=0.04)
@@ -493,6 +518,8 @@ def main(argv=None):
         speed(a)
     elif a.what == "vortex":
         vortex(a)
+    elif a.what == "piston":
+        piston(a)
     else:
         case = a.what.upper()
         steady = case == "FSI1"
