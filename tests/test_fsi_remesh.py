@@ -56,6 +56,16 @@ def test_remesh_keeps_the_state_and_the_force():
         np.testing.assert_allclose(c.v[c.bv.nodal_dofs[:, vc]], b.v[b.bv.nodal_dofs[:, vb]], atol=1e-12)
     assert c.tmesh.mesh.nelements != b.tmesh.mesh.nelements or rep.elements_after != rep.elements_before
     assert c.jmin == pytest.approx(1.0)
+    # the mid-surface read through the solid's reference mesh (its fluid part overlaps) is the old one
+    from skfem import Basis, ElementTriP2, ElementVector
+
+    g = SMALL.geometry
+    mid = g.mid(np.linspace(0.0, g.radius, 41))[0]
+    ref = rm.solid_reference(c)
+    old = b.bv.probes(mid) @ b.u
+    new = rm.solid_probes(Basis(ref, ElementVector(ElementTriP2())), ref.subdomains["solid"], mid) \
+        @ rm.total_displacement(c)
+    np.testing.assert_allclose(new, old, atol=1e-12)
     assert rep.mass_error <= 1e-3 and rep.momentum_error <= 1e-3 and rep.kinetic_error <= 1e-2
     fz = []
     for _ in range(2):

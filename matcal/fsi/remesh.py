@@ -39,7 +39,7 @@ from .coupling import MonolithicFSI
 from .meshing import TaggedMesh, _Gmsh
 
 __all__ = ["RemeshSizes", "RemeshReport", "RemeshedFSI", "fluid_boundary_loops", "mesh_fluid_region",
-           "remesh", "solid_reference", "total_displacement"]
+           "remesh", "solid_reference", "total_displacement", "solid_probes"]
 
 log = logging.getLogger(__name__)
 
@@ -133,6 +133,35 @@ def solid_reference(fsi) -> MeshTri:
 def total_displacement(fsi) -> np.ndarray:
     """Solid displacement from its reference configuration on the solid dofs, (nv,) (fluid: the mesh's)."""
     return fsi.u + fsi.shift if isinstance(fsi, RemeshedFSI) else fsi.u.copy()
+
+
+def solid_probes(basis, elements, points):
+    """Point-evaluation matrix of ``basis`` at ``points`` (2, n), looked up among ``elements`` only.
+
+    On a remeshed solver's reference mesh the fluid elements overlap the solid
+    (their vertices sit where the fluid is now), so the lookup must not see
+    them. Returns a sparse (ncomp n, N) matrix like ``Basis.probes``.
+    """
+    from scipy.sparse import coo_matrix
+
+    mesh = basis.mesh
+    x = np.asarray(points, float)
+    t = mesh.t[:, elements]
+    a, b, c = (mesh.p[:, t[k]] for k in range(3))
+    det = (b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1])
+    cells = np.empty(x.shape[1], dtype=np.int64)
+    for i in range(x.shape[1]):
+        l1 = ((x[0, i] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (x[1, i] - a[1])) / det
+        l2 = ((b[0] - a[0]) * (x[1, i] - a[1]) - (x[0, i] - a[0]) * (b[1] - a[1])) / det
+        worst = np.minimum(np.minimum(l1, l2), 1.0 - l1 - l2)
+        cells[i] = elements[int(np.argmax(worst))]
+    pts = basis.mapping.invF(x[:, :, np.newaxis], tind=cells)
+    phis = np.array([basis.elem.gbasis(basis.mapping, pts, k, tind=cells)[0]
+                     for k in range(basis.Nbfun)]).flatten()
+    comp = int(np.prod(basis._base_tensor_order))
+    rows = np.tile(np.arange(comp * x.shape[1], dtype=np.int32), basis.Nbfun)
+    cols = basis.element_dofs[:, np.tile(cells, comp)].flatten()
+    return coo_matrix((phis, (rows, cols)), shape=(comp * x.shape[1], basis.N)).tocsr()
 
 
 # --------------------------------------------------------------------- geometry

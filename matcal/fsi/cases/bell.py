@@ -367,11 +367,12 @@ class _Writers:
     def _mid_displacement(self, fsi):
         """Solid displacement (2, 41) at the reference mid-surface points (through remeshes)."""
         from skfem import Basis, ElementTriP2, ElementVector
-        from ..remesh import solid_reference, total_displacement
+        from ..remesh import solid_probes, solid_reference, total_displacement
 
         ref = solid_reference(fsi)
         if self._probe[0] is not ref:
-            self._probe = (ref, Basis(ref, ElementVector(ElementTriP2())).probes(self.mid0))
+            basis = Basis(ref, ElementVector(ElementTriP2()))
+            self._probe = (ref, solid_probes(basis, ref.subdomains["solid"], self.mid0))
         return (self._probe[1] @ total_displacement(fsi)).reshape(2, -1)
 
     def frame(self, fsi, k: int):
