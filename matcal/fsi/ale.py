@@ -103,6 +103,8 @@ class MeshMotion:
         Smallest admissible J (area ratio) before the run is stopped.
     solver : {"auto", "superlu", "pardiso"} or None
         Sparse direct solver of the extension (:mod:`matcal.fsi.linsolve`).
+        SuperLU by default: the extension matrix is factorised once and then
+        only back-solved, where PARDISO was not faster (docs/fsi.md, Speed).
     """
 
     basis: object
@@ -110,7 +112,7 @@ class MeshMotion:
     fixed: np.ndarray
     chi: float = 1.0
     guard: float = 0.05
-    solver: str | None = None
+    solver: str | None = "superlu"
 
     def __post_init__(self):
         from .linsolve import factorize

@@ -229,9 +229,10 @@ class MonolithicFSI:
         ``body.carried`` and, with ``translate_mesh``, the whole mesh
         (:mod:`matcal.fsi.body`). ``self.body_state`` holds U and Z.
     solver : {"auto", "superlu", "pardiso"} or None
-        Sparse direct solver of the Newton and mesh-extension systems
-        (:mod:`matcal.fsi.linsolve`); None: ``MATCAL_SPARSE_SOLVER`` or ``"auto"``
-        (MKL PARDISO when ``pypardiso`` is installed, else SuperLU).
+        Sparse direct solver of the Newton systems (:mod:`matcal.fsi.linsolve`);
+        None: ``MATCAL_SPARSE_SOLVER`` or ``"auto"`` (MKL PARDISO when
+        ``pypardiso`` is installed, else SuperLU). The mesh extension, factorised
+        once, keeps SuperLU (:class:`matcal.fsi.ale.MeshMotion`).
 
     Attributes
     ----------
@@ -308,8 +309,7 @@ class MonolithicFSI:
         self.free = np.setdiff1d(np.arange(self.nv + self.np_ + self.nps), self.fixed)
         mesh_fixed = np.unique(np.concatenate([self.solid_dofs, self._outer_mesh_dofs(mesh), bc_v,
                                                self.symmetry_dofs]))
-        self.mesh_motion = MeshMotion(self.bv, fe, mesh_fixed, chi=self.chi, guard=self.guard,
-                                      solver=self.solver)
+        self.mesh_motion = MeshMotion(self.bv, fe, mesh_fixed, chi=self.chi, guard=self.guard)
         self.v = np.zeros(self.nv)
         self.vo = np.zeros(self.nv)
         self.u = np.zeros(self.nv)
