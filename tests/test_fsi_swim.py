@@ -188,3 +188,27 @@ def test_cli_swim_passes_the_flag_and_prints_the_summary(monkeypatch, tmp_path, 
     summary["cost_of_transport_J_kg_m"] = None
     main(["fsi", "bell", "--swim", "--calibration", str(cal), "--cycles", "1", "--out", str(tmp_path)])
     assert "n/a (the swimmer did not advance)" in capsys.readouterr().out
+
+
+def test_remeshed_swimmer_carries_on(solids):
+    """A remesh of the fluid half-way (matcal.fsi.remesh) keeps the frame's state: the body goes on
+    from its velocity and position, and after two more steps it is where the unremeshed run is."""
+    from matcal.fsi.remesh import remesh
+
+    runs = []
+    for cut in (False, True):
+        fsi, _ = bell.build(solids, TINY, SWIM)
+        bell.preload(fsi, SWIM.preload_steps)
+        for k in range(4):
+            if cut and k == 2:
+                U, Z = fsi.body_state.U, fsi.body_state.Z
+                fsi, _ = remesh(fsi, bell.remesh_sizes(fsi, TINY, SWIM))
+                assert (fsi.body_state.U, fsi.body_state.Z) == (U, Z)
+                apex = fsi.motion_dofs["apex"]
+                np.testing.assert_allclose(fsi.v[apex[apex % 2 == 1]], U, rtol=1e-12)  # apex rides on the frame
+                assert fsi.jmin > 0.99  # the new mesh at the current position, undistorted
+            fsi.step()
+        runs.append((fsi.body_state.U, fsi.body_state.Z, fsi.force(list(bell.BODY))[1]))
+    (u0, z0, f0), (u1, z1, f1) = runs
+    assert u1 == pytest.approx(u0, rel=2e-3) and z1 == pytest.approx(z0, rel=1e-3)  # measured +1.1e-4, +4.8e-5
+    assert f1 == pytest.approx(f0, rel=2e-3)  # fluid force on the bell, measured +2.4e-4

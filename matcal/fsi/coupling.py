@@ -345,6 +345,11 @@ class MonolithicFSI:
             outer = np.setdiff1d(mesh_fixed, np.setdiff1d(self.solid_dofs, np.concatenate(list(self._bc.values()))))
             moved = np.union1d(moved, outer)
         self._frame = np.setdiff1d(moved[moved % 2 == 1], self.symmetry_dofs)
+        #: frame position at which this mesh was made (a remeshed solver: Z at the remesh); the
+        #: translated non-solid dofs move by Z - origin, the carried solid dofs by Z (their
+        #: prescribed displacement is from the solid's reference configuration)
+        self._frame_origin = 0.0
+        self._frame_solid = np.intersect1d(self._frame, self.solid_dofs)
         self._ib = self.nv + self.np_ + self.nps
         self.free = np.append(self.free, self._ib)
         self.v[self._cdofs] += self.body_state.U
@@ -414,7 +419,8 @@ class MonolithicFSI:
             u[self._frame] = 0.0
         self._prescribe(t_new, np.zeros_like(v), u)
         if self._ib is not None:
-            u[self._frame] += self._body_z(self.body_state.U if U is None else U)
+            u[self._frame] += self._body_z(self.body_state.U if U is None else U) - self._frame_origin
+            u[self._frame_solid] += self._frame_origin
         t0 = time.perf_counter()
         try:
             um, jmin = self.mesh_motion.update(u, t_new)

@@ -121,8 +121,8 @@ class RemeshedFSI(MonolithicFSI):
             for dofs in self._bc.values():
                 u[dofs] -= self.shift[dofs]
 
-    def _solid_terms(self, v, vth, uth, jac):
-        return super()._solid_terms(v, vth, uth + self.shift, jac)
+    def _solid_terms(self, v, vth, uth, jac, *body_u):
+        return super()._solid_terms(v, vth, uth + self.shift, jac, *body_u)
 
 
 def solid_reference(fsi) -> MeshTri:
@@ -418,8 +418,6 @@ def remesh(fsi, sizes: RemeshSizes, fluid_name: str = "fluid", points: dict | No
         the new mesh (current configuration) with the named vertices mapped.
     report : RemeshReport
     """
-    if getattr(fsi, "body", None) is not None:
-        raise InputError("remesh: a free body (its translated mesh frame) is not supported yet")
     t0 = time.perf_counter()
     old_mesh = fsi.tmesh.mesh
     p_cur = old_mesh.p + fsi.u[fsi.bv.nodal_dofs]
@@ -437,11 +435,20 @@ def remesh(fsi, sizes: RemeshSizes, fluid_name: str = "fluid", points: dict | No
     kw = {k: getattr(fsi, k) for k in ("dt", "theta", "pin_pressure", "chi", "guard", "rtol", "maxiter", "vscale",
                                        "anderson", "max_halvings", "refactor_after", "axisymmetric", "symmetry",
                                        "shape_derivative", "t")}
+    body = getattr(fsi, "body", None)
+    if body is not None:  # the free frame carries on from its state; the new mesh sits at its Z
+        from dataclasses import replace as _replace
+        kw["body"] = _replace(body, u0=fsi.body_state.U)
     new = RemeshedFSI(tm, fsi.fluid, fsi.solid, fsi.motion, solid_mesh=ref, shift=shift, **kw)
+    if body is not None:
+        new.body_state.Z = fsi.body_state.Z
+        new._frame_origin = fsi.body_state.Z
     # velocity: solid dofs exact, prescribed/fixed as the motions give them, fluid by L2 projection
     v = np.zeros(new.nv)
     v[nd] = fsi.v[od]
     new._prescribe(new.t, v, np.zeros(new.nv))
+    if body is not None:
+        v[new._cdofs] += new.body_state.U  # carried dofs: relative motion + the frame's
     held = np.union1d(nd, new.fixed[new.fixed < new.nv])
     xq = np.asarray(new.bvf.global_coordinates())
     vq = _old_values(fsi, fsi.v, xq.reshape(2, -1), True).reshape(xq.shape)

@@ -95,7 +95,7 @@ class BellSetup:
         Free swimming: the apex and the string ride on one axial body degree
         of freedom with the hull of the bell file (:mod:`matcal.fsi.swim`),
         the tank mesh translating with it; writes ``swim.csv`` and
-        ``swim.json``. Remeshing is not available with it (the guard stops the run).
+        ``swim.json``.
     """
 
     gait: Gait = Gait()
@@ -422,7 +422,7 @@ def _step_or_remesh(fsi, k, n_steps, out, resolution, setup, writers, fz_scale):
     """
     from ..remesh import remesh
 
-    if setup.remesh_below > 0 and fsi.jmin < setup.remesh_below and fsi.body is None:
+    if setup.remesh_below > 0 and fsi.jmin < setup.remesh_below:
         new, rep = remesh(fsi, remesh_sizes(fsi, resolution, setup))
         fz_old = None
         try:
