@@ -96,6 +96,9 @@ def test_steel_bar_gets_no_backbone_for_a_shift_it_cannot_resolve():
     assert not sig["resolved"] and sig["frequency_hz"]["ratio"] < 0.5
     # the plain fit stays the record's: nothing corrected
     assert d.after is d.before
+    from matcal.report.text import diagnosis_sentence
+    words = diagnosis_sentence(d.to_record())
+    assert "below what the measured backbone resolves" in words and "found" not in words
 
 
 # ------------------------------------------------------------------ sag: one modulus
@@ -139,7 +142,9 @@ def test_taper_is_not_named_a_curvature(spec, taper, seed):
     assert "initial_curvature" not in [e.name for e in d.effects], d.summary()
     rec = d.to_record()
     assert rec["unexplained_structure"] is True
-    if rec["inconsistent"]:
-        bad = rec["inconsistent"][0]
-        assert bad["p"] < 0.0027 and len(bad["E_parts"]) == 3
-        assert "not a consistent explanation" in d.summary()
+    bad = rec["inconsistent"][0]
+    assert bad["name"] == "initial_curvature"
+    assert bad["p"] < 0.0027 and len(bad["E_parts"]) == 3
+    assert "not a consistent explanation" in d.summary()
+    from matcal.report.text import diagnosis_sentence
+    assert "not a consistent explanation" in diagnosis_sentence(rec)

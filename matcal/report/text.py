@@ -195,7 +195,19 @@ def diagnosis_sentence(diag: Mapping | None) -> str:
             f"A refit needs {o['name']} = {o['value']:.4g}"
             + ("" if o["unit"] in ("1", "") else f" {o['unit']}") + ", outside its physical "
             f"range {_range_text(o['range'])}: not named.")
+    for c in diag.get("inconsistent") or []:
+        es = " / ".join(f"{v / 1e6:.4g}" for v in c.get("E_parts") or [])
+        text += (" " if text else "") + (
+            f"{c['name']} would lower the residual, but with it the root, middle and tip of the "
+            f"strip still need different moduli" + (f" ({es} MPa)" if es else "")
+            + ": not a consistent explanation, not named.")
     for b in diag.get("below_noise_floor") or []:
+        sig = b.get("signature") or {}
+        if sig.get("resolved") is False:
+            text += (" " if text else "") + (
+                f"{b['name']} would lower the residual, but the change of frequency with "
+                "amplitude it claims is below what the measured backbone resolves: not named.")
+            continue
         text += (" " if text else "") + (
             f"Structure below the noise floor (as {b['name']}) is not named.")
     if diag["unexplained_structure"]:
