@@ -291,6 +291,7 @@ def _write_summary(rows, out, meta):
     import json
 
     from indep.confusion import format_summary, summarise
+    from indep.scoring import format_failures
 
     rows = sorted(rows, key=lambda r: r["id"])
     summary = summarise(rows)
@@ -305,6 +306,7 @@ def _write_summary(rows, out, meta):
             w.writerow({k: (json.dumps(v) if isinstance(v, (list, dict)) else v)
                         for k, v in r.items()})
     print(format_summary(summary))
+    print("\ncases not scored right:\n" + format_failures(rows))
     if "wall_s" in meta:
         print(f"wall time {meta['wall_s']:.0f} s; rows in {out / 'cases.json'}")
     return summary

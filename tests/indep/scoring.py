@@ -34,7 +34,7 @@ import numpy as np
 from .effects import EFFECTS, OUT_OF_VOCABULARY
 
 __all__ = ["VOCABULARY", "RIGHT", "TARGETS", "verdict", "summarise", "format_summary",
-           "failure_list"]
+           "failure_list", "format_failures"]
 
 VOCABULARY = tuple(n for n in EFFECTS if n not in OUT_OF_VOCABULARY)
 RIGHT = ("right", "ambiguous_lookalike")
@@ -289,3 +289,27 @@ def failure_list(rows) -> list:
                                                     "grid_ink", "k1", "roll_deg")},
                     "seed": r.get("seed")})
     return json.loads(json.dumps(out, default=str))
+
+
+def format_failures(rows) -> str:
+    """Markdown table of the failure list: case, verdict, injected value, answer, error, look."""
+    lines = ["| case | verdict | injected | answer (value, confidence) | E or ζ error before → after "
+             "| look |", "|---|---|---|---|---|---|"]
+    for f in failure_list(sorted(rows, key=lambda r: r["id"])):
+        named = ", ".join(f"{e['name']} {e['value']:.4g} ({e['confidence']})"
+                          for e in f["named"] if e.get("value") is not None)
+        if not named:
+            named = f"failed: {f['error']}" if f["error"] else (
+                "ambiguous " + " / ".join("+".join(a) for a in f["ambiguous"]) if f["ambiguous"]
+                else "below floor: " + ", ".join(f["below_noise_floor"])
+                if f["below_noise_floor"] else "unexplained" if f["unexplained"] else "none")
+        err = ""
+        for k, pair in (("E", f["E_err_before_after"]), ("ζ", f["zeta_err_before_after"])):
+            if pair[1] is not None:
+                b = "?" if pair[0] is None else f"{100 * pair[0]:+.1f} %"
+                err = f"{k} {b} → {100 * pair[1]:+.1f} %"
+        val = "" if f["injected_value"] is None else f" {f['injected_value']:.4g} {f['unit']}"
+        lk = f["look"]
+        lines.append(f"| {f['id']} | {f['verdict']} | {f['injected']}{val} | {named} | {err} | "
+                     f"{lk['strip']}, {lk['size']}, {lk['codec']}, {lk['clamp']} |")
+    return "\n".join(lines)
