@@ -66,9 +66,13 @@ def _interp(s, curve: Curve, arr):
     i = np.clip(((s - S[0]) / ds).astype(np.int64), 0, len(S) - 2)
     if not np.allclose(np.diff(S[:-1]), ds, rtol=1e-9, atol=1e-12) or S[-1] - S[-2] > 1.5 * ds:
         i = np.clip(np.searchsorted(S, s, side="right") - 1, 0, len(S) - 2)
-    f = ((s - S[i]) / (S[i + 1] - S[i]))[:, None]
-    f = np.clip(f, 0.0, 1.0)
-    return arr[i] * (1 - f) + arr[i + 1] * f
+    s_lo, s_hi = S.take(i), S.take(i + 1)
+    f = np.clip((s - s_lo) / (s_hi - s_lo), 0.0, 1.0)
+    out = np.empty((len(s), arr.shape[1]))
+    for k, col in enumerate(arr.T):           # 1-d takes: far cheaper than row gathers
+        a0 = col.take(i)
+        out[:, k] = a0 + f * (col.take(i + 1) - a0)
+    return out
 
 
 def foot_points(p, curve: Curve, s0=None, iters: int = 3):
