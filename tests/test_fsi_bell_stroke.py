@@ -63,3 +63,27 @@ def test_closing_converges_as_the_wrinkled_stiffness_vanishes(tmp_path):
     a = {fw: _pull(bell.BellSetup(bell_file=_bell_file(tmp_path, fw)))[0] for fw in (0.01, 0.001, 0.0003)}
     assert abs(a[0.0003] - a[0.001]) < 0.1 * abs(a[0.0003])
     assert a[0.001] < 1.5 * a[0.01] < 0
+
+
+@pytest.mark.slow
+def test_stretched_gait_cycle_closes_and_reopens_with_remeshing(tmp_path):
+    """One cycle of the gait stretched to T = 8 s on the rough preset (docs/bell.md, Full strokes):
+    no step below the mesh guard (remeshing instead), the margin inside its rest radius at the end of
+    the contraction, closing by more than 10 % of R in the cycle and reopening by 80 % of that."""
+    import csv
+
+    setup = bell.BellSetup(gait=Gait.with_period(8.0))
+    res = bell.run(CENTRE, cycles=1, resolution="rough", out_dir=tmp_path, setup=setup)
+    g = setup.gait
+    assert res.t_s[-1] == pytest.approx(g.cycle_s)
+    jmin = np.array([float(r["mesh_jmin"]) for r in csv.DictReader(open(tmp_path / "forces.csv"))])
+    assert jmin.min() > setup.guard
+    r0 = res.rest_margin_mm[0]
+    r = res.margin_mm[:, 0]
+    end_contraction = int(np.argmin(np.abs(res.t_s - g.contraction_s)))
+    assert r[end_contraction] < r0
+    assert r.min() < r0 - 0.1 * R_MM
+    assert r[-1] - r.min() > 0.8 * (r0 - r.min())
+    for row in csv.DictReader(open(tmp_path / "remesh.csv")):
+        assert float(row["mass_error"]) <= 1e-3
+        assert row["force_jump"] == "" or float(row["force_jump"]) <= 0.02
