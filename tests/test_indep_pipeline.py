@@ -139,3 +139,19 @@ def test_summary_rates_keep_below_floor_and_failures_apart():
     assert s["below_noise_floor_injected"] == (1, 2)
     assert s["n_tracker_failures"] == 1 and s["n_errors"] == 0
     assert s["false_alarms"] == (1, 3)
+
+
+def test_failure_list_names_each_miss_with_its_answer_and_error():
+    from indep.scoring import failure_list, format_failures
+    rows = [_row("parallax", named=["parallax"], effect_value=1.02, effect_unit="1"),
+            _row("clamp_rotation", named=["parallax"], effect_value=-7.7, effect_unit="deg"),
+            _row("gravity_tilt", error="MeasurementError: strip tip not found",
+                 error_kind="MeasurementError", effect_value=1.0, effect_unit="deg")]
+    fails = {f["id"]: f for f in failure_list(rows)}
+    assert set(fails) == {"clamp_rotation-sag-000", "gravity_tilt-sag-000"}
+    assert fails["clamp_rotation-sag-000"]["verdict"] == "wrong"
+    assert fails["clamp_rotation-sag-000"]["named"][0]["name"] == "parallax"
+    assert fails["gravity_tilt-sag-000"]["error"].startswith("MeasurementError")
+    table = format_failures(rows)
+    assert "| clamp_rotation-sag-000 | wrong | clamp_rotation -7.7 deg | parallax 1 (high)" in table
+    assert "parallax-sag-000" not in table
