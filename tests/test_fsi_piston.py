@@ -71,3 +71,7 @@ def test_ring_split_cuts_at_the_trough_and_formation_interpolates():
     assert total == pytest.approx(1e-6 * om.sum())
     F = pc.formation_number(np.array([1.0, 2.0, 3.0, 4.0]), np.array([0.0, 1.0, 2.0, 3.0]), 2.5)
     assert F == pytest.approx(3.5)
+    # a trailing jet stronger than the ring (after the piston stops) does not hide the ring
+    om2 = np.exp(-((z - 0.06) / 0.005) ** 2) + 1.6 * np.exp(-((z - 0.015) / 0.008) ** 2)
+    _, ring2, z_cut2 = pc.ring_split(om2, mo, c, 0.001)
+    assert 0.03 < z_cut2 < 0.05 and ring2 == pytest.approx(1e-6 * om2[z > z_cut2].sum())

@@ -9,11 +9,13 @@ bottom (z = -tube_length, r > D/2 + wall) and the tube walls are no-slip,
 the side r = ``tank_radius`` is a slip wall, the top is traction-free.
 
 Formation number (Gharib et al. 1998): the stroke ratio L/D = int U_p dt / D
-at which the circulation discharged so far equals the circulation the
-leading ring has at the end of the run (after pinch-off). The total is the
-circulation of omega_theta > 0 (the jet's sign) in z > 0; the leading ring is
-the part of it beyond the deepest minimum of the axial profile
-gamma(z) = int omega_theta+ dr between the exit and the ring's peak.
+at which the circulation discharged so far equals the circulation of the
+leading ring after pinch-off (here: when last seen separated from the
+trailing jet). The total is the circulation of omega_theta > 0 (the jet's
+sign) in z > 0; the leading ring is the part of it beyond the deepest
+minimum of the axial profile gamma(z) = int omega_theta+ dz-slices between
+the ring's peak (the most downstream maximum above 0.3 of the largest) and
+the maximum before it.
 """
 from __future__ import annotations
 
@@ -184,10 +186,13 @@ def ring_split(omega, moments, centre, dz: float) -> tuple[float, float, float]:
         return 0.0, 0.0, 0.0
     edges = np.arange(0.0, centre[1].max() + dz, dz)
     prof = np.histogram(centre[1], bins=edges, weights=g)[0]
-    k_peak = int(np.argmax(prof))
-    if k_peak < 2:
+    peaks = [k for k in range(1, len(prof) - 1)
+             if prof[k] >= prof[k - 1] and prof[k] >= prof[k + 1] and prof[k] > 0.3 * prof.max()]
+    if not peaks or peaks[-1] < 2:
         return total, total, 0.0
-    k_cut = int(np.argmin(prof[: k_peak]))
+    k_peak = peaks[-1]  # the leading ring: the most downstream strong maximum
+    k_from = peaks[-2] if len(peaks) > 1 else 0
+    k_cut = k_from + int(np.argmin(prof[k_from:k_peak]))
     if prof[k_cut] > 0.5 * prof[k_peak] or k_cut == 0:
         return total, total, 0.0  # no trough: the ring is still fed by the jet
     z_cut = float(edges[k_cut] + 0.5 * dz)
@@ -213,8 +218,8 @@ class PistonResult:
     """Time series of the run and its formation number.
 
     t_s, stroke_over_d, total_m2_s, ring_m2_s, z_cut_m : (n,) ndarrays (one per step)
-    formation : float            L/D at which the total reached the final ring circulation
-    separated : bool             a trough cut the ring off the trailing jet at the end
+    formation : float            L/D at which the total reached the separated ring's circulation
+    separated : bool             a trough cut the ring off the trailing jet at some step
     n_dofs : int; wall_s : float
     """
 
@@ -246,6 +251,8 @@ def run(setup: PistonSetup = PistonSetup(), resolution="coarse", progress=None) 
         if progress is not None:
             progress(info, rows[-1])
     a = np.array(rows)
-    F = formation_number(a[:, 1], a[:, 2], a[-1, 3])
-    return PistonResult(a[:, 0], a[:, 1], a[:, 2], a[:, 3], a[:, 4], F, bool(a[-1, 4] > 0), fsi.n_dofs,
+    sep = np.flatnonzero(a[:, 4] > 0)
+    ring_final = a[sep[-1], 3] if sep.size else a[-1, 3]  # the ring's circulation when last seen separated
+    F = formation_number(a[:, 1], a[:, 2], ring_final)
+    return PistonResult(a[:, 0], a[:, 1], a[:, 2], a[:, 3], a[:, 4], F, bool(sep.size), fsi.n_dofs,
                         time.perf_counter() - t0)
