@@ -201,8 +201,8 @@ def _refits(problem, current, chosen, cands, rnd, threshold, z_min, floor, trial
         dbic_floor = _dbic_floor(t.segments, t.k, current, floor, t.rss)
         ev = problem.effect_value(t, name)
         mc = ev.get("max_correlation", 0.0)
-        decisive = bool(dbic < threshold and dbic_floor < threshold and ev["z"] > z_min
-                        and mc < MAX_CORRELATION)
+        evidence = bool(dbic < threshold and dbic_floor < threshold and ev["z"] > z_min)
+        decisive = bool(evidence and mc < MAX_CORRELATION)
         m = _matters(problem, current, t, _floor(t, min_floor), ev)
         tr = {"round": rnd + 1, "name": name, "delta_bic": float(dbic),
               "delta_bic_floor": float(dbic_floor), "z": _finite(ev["z"]),
@@ -213,7 +213,8 @@ def _refits(problem, current, chosen, cands, rnd, threshold, z_min, floor, trial
         log.info("diagnosis round %d: %s dBIC %.1f z %.1f value %.4g in range %s matters %s",
                  rnd + 1, name, dbic, ev["z"], ev["value"], ev["in_range"], m["matters"])
         out.append({"name": name, "trial": t, "dbic": dbic, "ev": ev, "matters": m,
-                    "decisive": decisive, "record": tr, "n_eff": _neff(t.segments)})
+                    "decisive": decisive, "evidence": evidence, "record": tr,
+                    "n_eff": _neff(t.segments)})
     return out
 
 
@@ -227,11 +228,16 @@ def _decide(refits):
     dec = [r for r in refits if r["decisive"]]
     if not dec:
         return None, None, []
+    # a refit with the evidence of (a) whose parameter is not separable (correlation with
+    # a nuisance above MAX_CORRELATION) cannot be named, but it may still explain the
+    # residual better than the decisive one: then the decisive one is not the explanation
+    unsep = [r for r in refits if r.get("evidence") and not r["decisive"]
+             and r["ev"]["in_range"] and r["matters"]["matters"]]
     # candidates are compared with each other on one count of effective points (the
     # smallest: the most cautious); each one's own dBIC against the current fit counts
     # its own n_eff, which would favour a model that leaves whiter but larger residual
-    n = max(min(r["n_eff"] for r in dec), 2.0)
-    for r in dec:
+    n = max(min(r["n_eff"] for r in dec + unsep), 2.0)
+    for r in dec + unsep:
         r["score"] = n * math.log(max(r["trial"].rss, 1e-300)) + r["trial"].k * math.log(n)
     dec.sort(key=lambda r: r["score"])
     # a material refit counts only if it explains the residual about as well as the best
@@ -247,6 +253,11 @@ def _decide(refits):
         return "out_of_range", impossible[0], []
     best = possible[0]
     rivals = [r for r in possible[1:] if r["score"] < best["score"] + AMBIGUITY_DBIC]
+    close = sorted((r for r in unsep if r["score"] < best["score"] + AMBIGUITY_DBIC),
+                   key=lambda r: r["score"])
+    if close:                   # the better fit goes first: it is what ``after`` holds
+        group = sorted([best] + rivals + close, key=lambda r: r["score"])
+        return "ambiguous", group[0], group[1:]
     return ("ambiguous" if rivals else "named"), best, rivals
 
 
