@@ -25,16 +25,9 @@ def rows(tmp_path_factory):
             for cid in SUBSET}
 
 
-#: cases whose strip measurement fails today (translucent Ecoflex sag photos; the
-#: seeds are fixed, so these fail every time -- strict: a fixed tracker must say so here)
-MEASUREMENT_FAILS = {
-    "clean-sag-000": "matcal.video.strip: 'strip not found: only 4.0 mm of the 30.08 mm free "
-                     "length could be followed' (translucent Ecoflex sag photo, JPEG, right "
-                     "clamp, green ink)",
-    "gravity_tilt-sag-000": "matcal.video.strip: 'strip tip not found (strip may leave the "
-                            "frame)' (translucent Ecoflex sag photo, JPEG, blue ink, grid "
-                            "turned 1.2 deg against gravity)",
-}
+#: cases whose strip measurement fails today, with matcal's error (the seeds are
+#: fixed, so these fail every time -- strict: a fixed tracker must say so here)
+MEASUREMENT_FAILS: dict = {}
 
 
 def _cases(ids):

@@ -89,7 +89,7 @@ def grey_darkness(image, paper_bgr, ink_dir) -> np.ndarray:
 
 
 def find_clamp(image, view, side: str, strip_px: float, pitch_px: float,
-               min_area_px: float) -> Clamp:
+               min_area_px: float, camera=None) -> Clamp:
     """Clamp block and its face towards the strip (see module doc).
 
     Parameters
@@ -103,6 +103,12 @@ def find_clamp(image, view, side: str, strip_px: float, pitch_px: float,
         Strip thickness and grid pitch, px.
     min_area_px : float
         Smallest accepted block area, px^2.
+    camera : CameraModel, optional
+        When given, the face is cross-checked with the ends of the grid lines
+        running into it (:func:`_line_ends`): where the strongest grey step
+        is off them by more than 2 px (and three standard errors), as on a
+        pale block whose face barely differs from the paper, the line ends
+        place the face.
     """
     blk = clamp_region(view.visibility, side, strip_px, min_area_px,
                        close_px=int(view.window_px + 2 * pitch_px))
@@ -113,6 +119,9 @@ def find_clamp(image, view, side: str, strip_px: float, pitch_px: float,
     if len(pts) < 6:
         raise MeasurementError("clamp edge not found (face of the block not visible)")
     p0, d = fit_line(pts)
+    if camera is not None:
+        p0, d = _cross_check(p0, d, _line_ends(image, view, camera, coarse, normal,
+                                                max(2.0 * pitch_px, 0.6 * view.window_px)))
     if d @ np.array([-normal[1], normal[0]]) < 0:
         d = -d
     nrm = np.array([d[1], -d[0]])
@@ -120,6 +129,22 @@ def find_clamp(image, view, side: str, strip_px: float, pitch_px: float,
     ys, xs = np.nonzero(blk)
     box = (int(xs.min()), int(ys.min()), int(xs.max() - xs.min() + 1), int(ys.max() - ys.min() + 1))
     return Clamp(p0=p0, d=d, normal=nrm, box=box, mask=blk)
+
+
+def _cross_check(p0, d, ends, tol_px: float = 2.0):
+    """The step face (p0, d), moved along its normal onto the line ends when
+    their median offset from it exceeds ``tol_px`` and three of its standard
+    errors (see :func:`find_clamp`). The direction stays the step face's
+    (fitted on every column; the few line ends would tilt it with one outlier).
+    The line ends scatter by about 1 px each and sit up to ~1 px outside the face
+    under lossy chroma, so smaller offsets are left to the step face."""
+    if len(ends) < 6:
+        return p0, d
+    n = np.array([-d[1], d[0]])
+    r = (ends - p0) @ n
+    off = float(np.median(r))
+    sig = 1.25 * 1.4826 * np.median(np.abs(r - off)) / np.sqrt(len(r))
+    return (p0 + off * n, d) if abs(off) > max(tol_px, 3.0 * sig) else (p0, d)
 
 
 def _boundary(blk, normal):
@@ -166,6 +191,61 @@ def _refine_face(G, view, coarse, normal, R, line_px: float = 1.5):
     off = o[k] + frac * (o[1] - o[0])
     ok = np.isfinite(prof).all(axis=1) & (far_vis > 0.5) & (b > 0)
     return (coarse + off[:, None] * normal)[ok]
+
+
+def _line_ends(image, view, camera, coarse, normal, R):
+    """Where the grid lines crossing the face end: one face point per line, (k, 2) px.
+
+    The block hides the paper whatever its colour, so each grid line that
+    runs into the face ends there. Along each such line (walked in paper
+    mm through the camera model) the ink darkness on the line minus that
+    half a pitch beside it is the line's contrast: the paper's on the open
+    side, none under the block. Its half-level crossing nearest the coarse
+    boundary is the face. Lines whose open side is hidden (the strip leaving
+    the block) are left out.
+    """
+    from .march import sample_image
+    D = (1.0 - (image.astype(np.float32) + 1.0) / (np.asarray(view.paper_bgr, np.float32) + 1.0)) \
+        @ view.ink_dir.astype(np.float32)
+    uv = camera.px_to_mm(coarse)
+    k = 0 if abs(normal[1]) > 0.5 else 1            # u = const lines cross a top face
+    p = camera.pitch_mm
+    ends = (np.round(uv[2:-2, k] / p) if len(uv) > 8 else np.zeros(0))
+    o_mm = np.arange(-R, R + 0.125, 0.25) * camera.mm_per_px
+    out = []
+    for i in np.unique(ends):
+        j = int(np.argmin(np.abs(uv[:, k] - i * p)))
+        q = uv[j].copy()
+        q[k] = i * p
+        e = np.zeros(2)
+        e[1 - k] = 1.0
+        line = camera.mm_to_px(q + o_mm[:, None] * e)
+        side = q.copy()
+        side[k] += 0.5 * p
+        ref = camera.mm_to_px(side + o_mm[:, None] * e)
+        o = (line - coarse[j]) @ normal                   # px towards the open paper
+        c = sample_image(D, line) - sample_image(D, ref)
+        if np.isnan(c).any():
+            continue
+        across = sample_image(view.line_dist[1 - k], line) < 1.5    # where a line crosses
+        order = np.argsort(o)
+        o = o[order]
+        c = _bridge(c[order][None], across[order][None])[0]
+        c = np.convolve(c, np.ones(3) / 3, mode="same")
+        far = coarse[j] + np.array([R + 2.0, R + 4.0])[:, None] * normal
+        if sample_image(view.visibility, far).min() <= 0.5:
+            continue
+        hi, lo = np.median(c[o > 0.5 * R]), np.median(c[o < -0.5 * R])
+        if hi - lo < 0.02:
+            continue
+        half = 0.5 * (hi + lo)
+        up = np.nonzero((c[1:] >= half) & (c[:-1] < half))[0]
+        if len(up) == 0:
+            continue
+        m = up[np.argmin(np.abs(o[up]))]
+        f = (half - c[m]) / (c[m + 1] - c[m])
+        out.append(line[order][m] + f * (line[order][m + 1] - line[order][m]))
+    return np.array(out).reshape(-1, 2)
 
 
 def _bridge(prof, gap):

@@ -24,7 +24,7 @@ import numpy as np
 from ..errors import MeasurementError
 
 __all__ = ["Station", "sample_image", "normal_profile", "edges_opaque", "edges_rims",
-           "edges_box", "measure_station", "detect_look", "march", "tip_end",
+           "edges_box", "measure_station", "detect_look", "march", "tip_end", "end_rim", "end_axis",
            "nanmean_rows", "finite_median", "finite_max"]
 
 
@@ -247,9 +247,61 @@ def tip_end(E, last: Station, w_exp, look):
         f = (v[k - 1] - half) / (v[k - 1] - v[k])
         s = o[k - 1] + f * 0.25
     else:
-        sel = o > -0.3 * w_exp
-        k = np.nonzero(sel)[0][np.argmax(v[sel])]
-        win = slice(max(k - 6, 0), k + 7)
-        wv = np.maximum(v[win] - outer, 0.0)
-        s = float(o[win] @ wv / wv.sum()) if wv.sum() > 0 else o[k]
+        s = end_rim(lambda q: sample_image(E, q), last.c, t, w_exp)
+        if s is None:
+            raise MeasurementError("strip tip not found (strip may leave the frame)")
     return last.c + s * t
+
+
+def end_axis(stations, n: int = 16):
+    """A Station on the strip's end axis: the line fitted through the last ``n``
+    station centres, at the last one (a chord of two noisy centres would aim
+    the end search sideways)."""
+    from .clamp import fit_line
+    last = stations[-1]
+    if len(stations) < 4:
+        return last
+    c, d = fit_line(np.array([s.c for s in stations[-n:]]))
+    d = d if d @ last.t > 0 else -d
+    return Station(c=c + ((last.c - c) @ d) * d, t=d, left=last.left, right=last.right,
+                   width=last.width, contrast=last.contrast)
+
+
+def end_rim(sample, c, t, w_exp, lo: float = -0.3, hi: float = 2.0):
+    """Offset (px along ``t`` from ``c``) of a translucent strip's end rim, or None.
+
+    The end face refracts: a dark rim across the band. It is told from a
+    grid line crossing the strip (dark across the band *and* beside it) by
+    scoring, at every offset ``lo w .. hi w``, the darkness inside the band
+    (laterals within 0.3 w of the axis) minus the darkness beside it
+    (0.8-1.3 w out on either side); the best score, centroid-refined over
+    +-1 px, is the rim (its centre: the tip is read like the long edges,
+    on the rims' centres).
+
+    Parameters
+    ----------
+    sample : callable
+        Maps (..., 2) px points to ink-free darkness values (NaN outside).
+    c : (2,) px, on the strip's axis near its end.
+    t : (2,) unit axis direction towards the tip.
+    w_exp : float
+        Strip width, px.
+    """
+    n = np.array([-t[1], t[0]])
+    o = np.arange(lo * w_exp, hi * w_exp, 0.25)
+    lat_in = np.linspace(-0.3, 0.3, 5) * w_exp
+    side = np.linspace(0.8, 1.3, 3) * w_exp
+    lat_out = np.concatenate([-side, side])
+    def along(lat):
+        return nanmean_rows(sample(c + o[None, :, None] * t + lat[:, None, None] * n))
+    sc = along(lat_in) - along(lat_out)
+    if np.isnan(sc).all():
+        return None
+    sc = np.nan_to_num(sc, nan=-np.inf)
+    k = int(np.argmax(sc))
+    base = float(np.median(sc[np.isfinite(sc)]))
+    if not sc[k] > base:
+        return None
+    win = slice(max(k - 4, 0), k + 5)
+    wv = np.maximum(sc[win] - base, 0.0)
+    return float(o[win] @ wv / wv.sum())

@@ -54,7 +54,7 @@ def band_score(prof, step, half_w):
     return box - np.maximum(left, right)
 
 
-def find_root(E, clamp, w_exp, max_deg: float = 15.0, step_deg: float = 1.0):
+def find_root(E, clamp, w_exp, max_deg: float = 15.0, step_deg: float = 1.0, skip=None):
     """First station centre and direction of the strip leaving the clamp face.
 
     Parameters
@@ -66,6 +66,9 @@ def find_root(E, clamp, w_exp, max_deg: float = 15.0, step_deg: float = 1.0):
         Expected strip thickness, px.
     max_deg, step_deg : float
         Angles searched about the face normal, degrees.
+    skip : (h, w) float32, optional
+        1 on pixels the scan leaves out (predicted major grid lines, whose
+        residual in ``E`` leaving the face looks like a faint band), else 0.
 
     Returns
     -------
@@ -81,11 +84,12 @@ def find_root(E, clamp, w_exp, max_deg: float = 15.0, step_deg: float = 1.0):
     a = 0.5 * w_exp + np.arange(0.0, 3.0 * w_exp + 1e-9, max(0.5, 0.25 * w_exp))
     inside = (b > along.min() - 0.5 * w_exp) & (b < along.max() + 0.5 * w_exp)
     score, deg, b0 = _scan(E, clamp, b, a, np.arange(-max_deg, max_deg + 1e-9, step_deg),
-                           inside, w_exp)
+                           inside, w_exp, skip)
     if not np.isfinite(score) or score <= 0:
         raise MeasurementError("strip not found at the clamp edge")
     near = np.abs(b - b0) <= 0.5 * w_exp                     # refine the angle
-    _, deg, b0 = _scan(E, clamp, b, a, deg + np.arange(-1.0, 1.01, 0.125) * step_deg, near, w_exp)
+    _, deg, b0 = _scan(E, clamp, b, a, deg + np.arange(-1.0, 1.01, 0.125) * step_deg, near, w_exp,
+                       skip)
     best = None
     for dg in {deg, 0.0}:         # the scan's angle, and the face normal for a faint band
         th = np.deg2rad(dg)
@@ -144,15 +148,27 @@ def centre_root(E, p, t, w_exp, reach: float = 1.5):
     return best[1]
 
 
-def _scan(E, clamp, b, a, degs, allowed, w_exp):
+def _ray_mean(E, pts, skip):
+    """Mean of E over each ray (axis 1) of ``pts`` (m, k, 2), ``skip`` samples left out;
+    NaN where a ray leaves the frame or keeps under a third of its samples, (m,)."""
+    v = sample_image(E, pts)
+    wt = np.isfinite(v).astype(np.float32)
+    if skip is not None:
+        wt = wt * (np.nan_to_num(sample_image(skip, pts), nan=1.0) < 0.5)
+    num = np.sum(np.nan_to_num(v) * wt, axis=1)
+    den = np.sum(wt, axis=1)
+    out = num / np.maximum(den, 1.0)
+    return np.where(np.isnan(v).any(axis=1) | (den < v.shape[1] / 3.0), np.nan, out)
+
+
+def _scan(E, clamp, b, a, degs, allowed, w_exp, skip=None):
     """Best (score, angle deg, face position px) of the band over angles and positions."""
     best = (-np.inf, 0.0, 0.0)
     for deg in degs:
         th = np.deg2rad(deg)
         t = np.cos(th) * clamp.normal + np.sin(th) * clamp.d
         pts = clamp.p0 + b[:, None, None] * clamp.d + a[None, :, None] * t
-        v = sample_image(E, pts)
-        prof = np.where(np.isnan(v).any(axis=1), np.nan, np.nanmean(np.nan_to_num(v), axis=1))
+        prof = _ray_mean(E, pts, skip)
         sc = band_score(prof, b[1] - b[0], 0.6 * w_exp / np.cos(th))
         sc = np.where(allowed & np.isfinite(sc), sc, -np.inf)
         k = int(np.argmax(sc))

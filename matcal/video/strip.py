@@ -50,7 +50,7 @@ import numpy as np
 from ..errors import InputError, MeasurementError
 from .clamp import Clamp, clamp_origin, find_clamp
 from .cover import paper_view
-from .march import detect_look, march, tip_end
+from .march import detect_look, end_axis, march, tip_end
 from .root import find_root
 from .translucent import follow_band, grid_line_mask, lightening, tip_translucent
 
@@ -85,6 +85,9 @@ class StripMeasurement:
         Apparent strip thickness at each station (paper scale).
     look : str
         ``"opaque"`` or ``"translucent"`` (as detected).
+    band : bool
+        True when a translucent strip's rims were lost and it was followed on
+        its lightened band (:func:`matcal.video.translucent.follow_band`).
     """
 
     s_mm: np.ndarray
@@ -98,6 +101,7 @@ class StripMeasurement:
     origin_px: np.ndarray
     width_mm: np.ndarray
     look: str
+    band: bool = False
 
 
 # ---------------------------------------------------------------- feature image
@@ -172,6 +176,16 @@ def _ink_direction(D, img, paper) -> np.ndarray:
     return n * np.sign(n.sum())
 
 
+def major_line_pixels(view, mm_per_px: float, half_mm: float = 0.3) -> np.ndarray:
+    """1 on pixels within ``half_mm`` (at least 2 px) of a predicted major grid line, (h, w) float32.
+
+    A major line's ink differs in colour from the minor lines' (darker,
+    more saturated), so part of it survives the ink projection of ``E``.
+    """
+    r = max(2.0, half_mm / mm_per_px)
+    return (view.major_dist.min(axis=0) < r).astype(np.float32)
+
+
 # ---------------------------------------------------------------- lab frame
 def lab_axes(side: str) -> np.ndarray:
     """Paper (u right, v up) -> lab (x, y) linear map for a clamp side, (2, 2)."""
@@ -227,19 +241,19 @@ def measure_strip(image, camera, spec, step_mm: float = 0.5, look: str | None = 
     pitch_px = camera.pitch_mm / mmpp
     side = spec.setup.clamp_side
     view = paper_view(img, camera)
-    clamp = find_clamp(img, view, side, w_exp, pitch_px, min_area_px=(2.0 / mmpp) ** 2)
+    clamp = find_clamp(img, view, side, w_exp, pitch_px, min_area_px=(2.0 / mmpp) ** 2,
+                       camera=camera)
     E, _, M = feature if feature is not None else strip_feature(
         img, pitch_px, w_exp, clamp=clamp.mask, paper_bgr=view.paper_bgr)
-    start, t0 = find_root(E, clamp, w_exp)
-    lk = look or detect_look(E, start, t0, w_exp)
+    start, t0 = find_root(E, clamp, w_exp, skip=major_line_pixels(view, mmpp))
     free_px = spec.geometry.free_length_mm / mmpp
-    stations = march(E, start, t0, w_exp, step_mm / mmpp, lk, 1.1 * free_px)
-    band = lk == "translucent" and len(stations) * step_mm / mmpp < 0.9 * free_px
+    lk, stations = _march_look(E, start, t0, w_exp, step_mm / mmpp, free_px, look)
+    tip_px = _rim_tip(E, stations, w_exp, lk)
+    band = lk == "translucent" and (tip_px is None or _reach_px(clamp, stations, tip_px)
+                                    < 0.9 * free_px)
     if band:        # rims lost (e.g. along a grid line): follow the lightened band instead
         stations, tip_px = follow_band(img, camera, E, start, t0, w_exp, step_mm / mmpp,
                                        1.1 * free_px)
-    else:
-        tip_px = tip_end(E, stations[-1], w_exp, lk)
     while len(stations) > 2 and (stations[-1].c - tip_px) @ stations[-1].t > -0.25 * w_exp:
         stations.pop()                    # stations on the end face itself or beyond the tip
     origin = clamp_origin(clamp, stations, clamped=band, root_dir=t0)
@@ -260,7 +274,43 @@ def measure_strip(image, camera, spec, step_mm: float = 0.5, look: str | None = 
     return StripMeasurement(s_mm=s_mm, centerline_mm=xy, confidence=conf,
                             tip_mm=xy[-1].copy(), edges_px=edges, centerline_px=c_px,
                             tip_px=tip_px, clamp_edge_px=np.array([clamp.p0, clamp.p0 + 10 * clamp.d]),
-                            origin_px=origin, width_mm=width_mm, look=lk)
+                            origin_px=origin, width_mm=width_mm, look=lk, band=bool(band))
+
+
+def _march_look(E, start, t0, w_exp, step_px, free_px, look=None):
+    """(look, stations) of the march from the root: ``look``, else the detected one;
+    when that march ends before 90 % of the free length, the other look is
+    marched too and the longer march wins (the look is what follows the strip)."""
+    lk = look or detect_look(E, start, t0, w_exp)
+    if look is not None:
+        return lk, march(E, start, t0, w_exp, step_px, lk, 1.1 * free_px)
+    stations = march(E, start, t0, w_exp, step_px, lk, 1.1 * free_px)
+    if len(stations) * step_px >= 0.9 * free_px:
+        return lk, stations
+    other = "translucent" if lk == "opaque" else "opaque"
+    try:
+        alt = march(E, start, t0, w_exp, step_px, other, 1.1 * free_px)
+    except MeasurementError:
+        return lk, stations
+    return (other, alt) if len(alt) > len(stations) else (lk, stations)
+
+
+def _rim_tip(E, stations, w_exp, look):
+    """The end edge after the march (:func:`tip_end`); None for a translucent strip
+    whose end is not found (the lightened band is tried next)."""
+    try:
+        return tip_end(E, stations[-1] if look == "opaque" else end_axis(stations), w_exp, look)
+    except MeasurementError:
+        if look == "opaque":
+            raise
+        return None
+
+
+def _reach_px(clamp, stations, tip_px) -> float:
+    """Length followed from the clamp face to the tip, px: the first station's
+    distance from the face, the station polyline, and the last station to the tip."""
+    c = np.array([s.c for s in stations] + [tip_px])
+    return float((c[0] - clamp.p0) @ clamp.normal + np.sum(np.hypot(*np.diff(c, axis=0).T)))
 
 
 def _smooth(pts, window: int = 9):

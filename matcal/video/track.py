@@ -16,10 +16,14 @@ Algorithm (:func:`track_tip`)
    centres and the tip is the end edge along it. Motion blur smears the band
    sideways; the band centre is still the exposure-average position. A tip
    that jumps along the strip by more than half a width is rejected.
-   A translucent strip is followed on the lightening image
+   A translucent strip's stations are its two refracting rims on ``E``
+   (rim pair of the expected width, within 20 %); where fewer than half the
+   stations show them, the lightening image
    (:func:`matcal.video.strip.lightening`, box match of the known width,
-   grid-line mask computed once) and its tip is rejected when it is off the
-   first frame's clamp-to-tip distance by more than half a width.
+   grid-line mask computed once) is used. Its tip is the end rim
+   (:func:`matcal.video.march.end_rim`: darker inside the band than beside
+   it, so a grid line crossing the strip is not taken for it), rejected
+   when off the first frame's clamp-to-tip distance by more than half a width.
 4. Optional stations at fixed arc lengths are read along their first-frame
    normals (small-amplitude reading: the lateral band position at that station).
 
@@ -37,13 +41,21 @@ import numpy as np
 from ..errors import InputError, MeasurementError
 from .io import MediaReader, open_media
 from .clamp import fit_line
-from .march import edges_box, sample_image
+from .march import edges_box, edges_rims, end_rim, sample_image
 from .strip import lab_axes, measure_strip, paper_model
 from .translucent import grid_line_mask, lightening, tip_translucent
 
 __all__ = ["track_tip", "save_trace", "TipTracker"]
 
 log = logging.getLogger(__name__)
+
+
+#: narrowest translucent strip (px) followed on its rims frame by frame; a
+#: narrower one is followed on its lightened band. Each rim's centroid window
+#: is +-1.5 px and a rim with blur ~3 px wide: at 9 px (matcal.synth, 800x450)
+#: the rim trace carried a motion-correlated bias (period -0.14 %, band: -0.02 %),
+#: at 20 px (independent generator, 1280x720) it is the better one (tip +-0.04 mm).
+RIM_MIN_PX = 16.0
 
 
 @dataclass
@@ -73,6 +85,9 @@ class TipTracker:
         self.look = m.look
         mmpp = camera.mm_per_px
         self.w = float(np.median(m.width_mm)) / mmpp          # apparent width, px
+        #: translucent: followed on its rims when the first frame was and the strip
+        #: is resolved (RIM_MIN_PX), else on the lightened band
+        self.rims = m.look != "opaque" and not m.band and self.w >= RIM_MIN_PX
         paper, self.ink = paper_model(image.astype(np.float32), camera.pitch_mm / mmpp, self.w)
         self.paper = np.ascontiguousarray(paper + 1.0)
         # translucent: grid-line pixels (static paper) for the lightening image
@@ -123,7 +138,7 @@ class TipTracker:
         perp = D - (D @ self.ink)[..., None] * self.ink
         return np.sqrt(np.sum(perp * perp, axis=-1)).reshape(pts.shape[:-1])
 
-    def _profiles(self, image, P, t):
+    def _profiles(self, image, P, t, rims=False):
         """Feature across the strip at stations P (m, 2) (normal to t), averaged over 5 px along.
 
         Opaque: ink-free darkness E; translucent: the lightening image of
@@ -134,48 +149,63 @@ class TipTracker:
         along = np.arange(-2.0, 2.5, 1.0)
         pts = (P[:, None, None, :] + along[None, :, None, None] * t
                + o[None, None, :, None] * n)
-        if self.look == "opaque":
+        if self.look == "opaque" or rims:
             return o, self._E_at(image, pts).mean(axis=1)
         return o, sample_image(self._L, pts).mean(axis=1)
 
     def _centres(self, image, P, t):
         """Band centres (m, 2), valid (m,), contrast (m,) at stations P across direction t."""
+        if self.rims:
+            o, V = self._profiles(image, P, t, rims=True)
+            lo, hi, con = _stack([edges_rims(o, v, self.w) for v in V])
+            wid = hi - lo
+            ok = np.isfinite(wid) & (np.abs(wid / self.w - 1) < 0.2) & (con > 0)
+            n = np.array([-t[1], t[0]])
+            cs = P + (0.5 * (lo + hi))[:, None] * n
+            if ok.sum() >= max(3, 0.75 * len(P)) and _straight(cs[ok], 0.1 * self.w):
+                return cs, ok, con
         o, V = self._profiles(image, P, t)
         if self.look == "opaque":
             lo, hi, con = _edges_opaque_batch(o, V, self.w)
         else:
-            r = [edges_box(o, v, self.w) for v in V]
-            lo = np.array([x[0] if x else np.nan for x in r])
-            hi = np.array([x[1] if x else np.nan for x in r])
-            con = np.array([x[2] if x else np.nan for x in r])
+            lo, hi, con = _stack([edges_box(o, v, self.w) for v in V])
         wid = hi - lo
         ok = np.isfinite(wid) & (wid > 0.6 * self.w) & (wid < 1.5 * self.w) & (con > 0)
         n = np.array([-t[1], t[0]])
         return P + (0.5 * (lo + hi))[:, None] * n, ok, con
 
     def _end(self, image, c, d):
-        """Tip along d from the centre point c near the end (half level / end rim)."""
+        """Tip along d from the centre point c near the end (opaque: half level; translucent: end rim)."""
         if self.look != "opaque":
-            return tip_translucent(lambda q: sample_image(self._L, q), lambda q: self._E_at(image, q),
-                                   c, d, self.w)
+            return self._end_translucent(image, c, d)
         n = np.array([-d[1], d[0]])
         o = np.arange(-1.0 * self.w, 3.0 * self.w, 0.25)
         lat = np.linspace(-0.3, 0.3, 5) * self.w
         pts = c + o[None, :, None] * d + lat[:, None, None] * n
         v = self._E_at(image, pts).mean(axis=0)
         inner, outer = np.median(v[o < 0]), np.median(v[o > 2.2 * self.w])
-        if self.look == "opaque":
-            half = 0.5 * (inner + outer)
-            k = np.nonzero((o > 0) & (v < half))[0]
-            if len(k) == 0 or inner - outer <= 0:
-                return None
-            k = k[0]
-            return c + (o[k - 1] + 0.25 * (v[k - 1] - half) / (v[k - 1] - v[k])) * d
-        sel = (o > 0.3 * self.w) & (o < 1.8 * self.w)    # end rim near the predicted tip
-        k = np.nonzero(sel)[0][np.argmax(v[sel])]
-        win = slice(max(k - 6, 0), k + 7)
-        wv = np.maximum(v[win] - outer, 0.0)
-        return c + (float(o[win] @ wv / wv.sum()) if wv.sum() > 0 else o[k]) * d
+        half = 0.5 * (inner + outer)
+        k = np.nonzero((o > 0) & (v < half))[0]
+        if len(k) == 0 or inner - outer <= 0:
+            return None
+        k = k[0]
+        return c + (o[k - 1] + 0.25 * (v[k - 1] - half) / (v[k - 1] - v[k])) * d
+
+    def _end_translucent(self, image, c, d):
+        """Tip of a translucent strip: of the end rim on ``E`` (:func:`end_rim`, when
+        followed on its rims) and the lightened band's end (:func:`tip_translucent`),
+        the one nearer the first frame's clamp-to-tip distance (the strip does not
+        stretch); None if neither."""
+        s = end_rim(lambda q: self._E_at(image, q), c, d, self.w) if self.rims else None
+        cands = [] if s is None else [c + s * d]
+        band = tip_translucent(lambda q: sample_image(self._L, q),
+                               lambda q: self._E_at(image, q), c, d, self.w)
+        if band is not None:
+            cands.append(band)
+        if not cands:
+            return None
+        gap = [abs(np.hypot(*(p - self.first.origin_px)) - self.reach0) for p in cands]
+        return cands[int(np.argmin(gap))]
 
     def _shift(self, image, P, t, half_w: float = 4.0):
         """Lateral offset (px) of the band from stations P (m, 2) across t, searched
@@ -290,6 +320,18 @@ class TipTracker:
             return np.full(2, np.nan), 0.0, self._stations_at(image)
         s.vel, s.tip, s.t = tip - s.tip, tip, t
         return tip, q, self._stations_at(image)
+
+
+def _straight(pts, tol_px) -> bool:
+    """True when the points (m, 2) px lie within ``tol_px`` rms of their fitted line."""
+    c, d = fit_line(pts)
+    r = (pts - c) @ np.array([-d[1], d[0]])
+    return bool(np.sqrt(np.mean(r * r)) < tol_px)
+
+
+def _stack(found):
+    """(left, right, contrast) arrays (m,) from a list of edge-finder results (None: NaN)."""
+    return tuple(np.array([x[i] if x else np.nan for x in found]) for i in range(3))
 
 
 def _edges_opaque_batch(o, V, w):
