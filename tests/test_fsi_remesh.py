@@ -56,6 +56,7 @@ def test_remesh_keeps_the_state_and_the_force():
         np.testing.assert_allclose(c.v[c.bv.nodal_dofs[:, vc]], b.v[b.bv.nodal_dofs[:, vb]], atol=1e-12)
     assert c.tmesh.mesh.nelements != b.tmesh.mesh.nelements or rep.elements_after != rep.elements_before
     assert c.jmin == pytest.approx(1.0)
+    assert c.solver == b.solver            # the remeshed solver keeps the sparse backend
     # the mid-surface read through the solid's reference mesh (its fluid part overlaps) is the old one
     from skfem import Basis, ElementTriP2, ElementVector
 
