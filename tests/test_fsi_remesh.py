@@ -41,13 +41,15 @@ def _pos(fsi, name):
     return fsi.tmesh.mesh.p[:, v] + fsi.displacement_at(v)
 
 
-def test_remesh_keeps_the_state_and_the_force():
+def test_remesh_keeps_the_state_and_the_force(monkeypatch):
     """Small bell, remeshed after 4 steps, stepped on next to the same case without a remesh."""
     a, _ = _case()
     b, _ = _case()
     for _ in range(4):
         a.step()
         b.step()
+    # the backend is carried over, not read again from the environment
+    monkeypatch.setenv("MATCAL_SPARSE_SOLVER", "no-such-solver")
     c, rep = rm.remesh(b, SIZES)
     # the solid is carried exactly: its dofs, displacement and velocity at every named vertex
     for name in ("A", "string", "apex"):
