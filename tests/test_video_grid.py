@@ -137,3 +137,17 @@ def test_bad_input():
         calibrate_grid(np.zeros((10, 10, 3), np.uint8))
     with pytest.raises(InputError):
         calibrate_grid(np.zeros((100, 100), np.float64))
+
+
+@pytest.mark.parametrize("pitch_px", [7, 8])
+def test_rough_pitch_is_the_fundamental_of_thin_lines(pitch_px):
+    """Lines one pixel wide form a comb whose harmonics are as strong as its
+    fundamental (up to 3/pitch inside the search band): the pitch is still
+    the lines' spacing, not a half or a third of it."""
+    from matcal.video.gridlines import rough_pitch
+    d = np.zeros((512, 512), np.float32)
+    d[:, ::pitch_px] = 100.0
+    d[::pitch_px, :] = 100.0
+    d[:, ::10 * pitch_px] = 160.0                          # major lines
+    d += np.random.default_rng(1).normal(0.0, 2.0, d.shape).astype(np.float32)
+    assert rough_pitch(d) == pytest.approx(pitch_px, rel=0.02)

@@ -139,14 +139,48 @@ def rough_pitch(d) -> float:
     T = cv2.morphologyEx(patch, cv2.MORPH_TOPHAT,
                          cv2.getStructuringElement(cv2.MORPH_RECT, (11, 11)))
     B = np.minimum(T, float(np.percentile(T, 75)))      # majors clipped to the minors' level
-    f, prom = _spectral_peak(B - B.mean(), band=(1 / 80, 1 / 2.5), axis=None)
+    f, prom, P = _spectral_peak(B - B.mean(), band=(1 / 80, 1 / 2.5), axis=None, power=True)
     if prom < _MIN_PROMINENCE:
         raise MeasurementError("no graph-paper grid found in the frame (no periodic lines)")
-    return 1.0 / float(np.hypot(*f))
+    return 1.0 / float(np.hypot(*_fundamental(P, f, 1 / 80)))
 
 
-def _spectral_peak(patch, band, axis):
-    """Peak frequency (fx, fy) cycles/px and its prominence in a frequency band.
+#: a sub-harmonic peak at least this share of the found peak's power is the
+#: grid's fundamental (a comb of thin lines, a pixel or less wide, has
+#: harmonics about as strong as its fundamental; the major lines' comb,
+#: clipped to the minors' level, leaves a few per cent at half the minor
+#: frequency)
+_SUBHARMONIC_SHARE = 0.25
+
+
+def _fundamental(P, f, f_min):
+    """The lowest harmonic of peak ``f`` (fx, fy) cycles/px whose power in the
+    rfft2 power spectrum ``P`` (n, n//2+1) is a fair share of the peak's: f / k
+    for the largest such k in 2..4 with |f / k| >= ``f_min``, else f."""
+    n0 = P.shape[0]
+    n1 = 2 * (P.shape[1] - 1)
+
+    def power(g):
+        j0, i0 = g[0] * n1, g[1] * n0
+        best = 0.0
+        for dj in (-1, 0, 1):
+            for di in (-1, 0, 1):
+                j, i = int(round(j0)) + dj, int(round(i0)) + di
+                if 0 <= j < P.shape[1]:
+                    best = max(best, float(P[i % n0, j]))
+        return best
+
+    p0 = power(f)
+    for k in (4, 3, 2):
+        g = f / k
+        if np.hypot(*g) >= f_min and power(g) >= _SUBHARMONIC_SHARE * p0:
+            return g
+    return f
+
+
+def _spectral_peak(patch, band, axis, power: bool = False):
+    """Peak frequency (fx, fy) cycles/px and its prominence in a frequency band
+    (and the windowed power spectrum (n0, n1//2+1) when ``power``).
 
     ``axis`` 0 restricts to |fx| >= |fy| (vertical lines), 1 to |fy| > |fx|.
     """
@@ -164,7 +198,8 @@ def _spectral_peak(patch, band, axis):
     Pm = np.where(sel, P, 0.0)
     i, j = np.unravel_index(np.argmax(Pm), P.shape)
     prom = Pm[i, j] / (np.median(P[sel]) + 1e-12)
-    return np.array([fx[0, j], fy[i, 0]]), float(prom)
+    f = np.array([fx[0, j], fy[i, 0]])
+    return (f, float(prom), P) if power else (f, float(prom))
 
 
 def _refine_phase(T, f, origin):
