@@ -37,13 +37,13 @@ import numpy as np
 from ...errors import ConvergenceError, InputError, MatcalError
 from ..coupling import MonolithicFSI
 from ..fluid import FluidProperties
-from ..gait import PHASES, Gait, phase_of, string_motion
+from ..gait import Gait, phase_of, string_motion
 from ..meshing import BellGeometry, bell_tank
 from ..output import claim_outputs
-from ..runner import CsvSeries, close_frames
-from ..vortex import VORTEX_COLUMNS
+from .bellout import VORTEX_WINDOW_R, BellWriters, swim_series, swim_summary_json
+from .bellstatic import preload, static_pull
 
-__all__ = ["BellSetup", "SOLID_LAWS", "ATTACHMENTS", "RESOLUTIONS", "OUTPUTS", "BellResult", "default_margin_calibration",
+__all__ = ["BellSetup", "VORTEX_WINDOW_R", "SOLID_LAWS", "ATTACHMENTS", "RESOLUTIONS", "OUTPUTS", "BellResult", "default_margin_calibration",
            "solids_from_records", "build", "preload", "static_pull", "remesh_sizes", "run", "run_case"]
 
 log = logging.getLogger(__name__)
@@ -59,10 +59,6 @@ RESOLUTIONS = {
 #: Files a run writes into its output directory.
 OUTPUTS = ("forces.csv", "margin.csv", "shape.csv", "remesh.csv", "margin.png", "bell.pvd", "vorticity.mp4",
            "vtk", "frames", "swim.csv", "swim.json", "vortex.csv", "vortex.png")
-
-#: Half-width of the window round the margin in which the starting and stopping vortices are sought,
-#: in bell radii (:func:`matcal.fsi.vortex.frame_measures`).
-VORTEX_WINDOW_R = 0.4
 
 #: Boundaries bounding the bell (the force on the body is summed over them).
 BODY = ("bell", "string", "apex")
@@ -251,185 +247,6 @@ def build(solids: dict, resolution="coarse", setup: BellSetup = BellSetup()):
     return fsi, tm
 
 
-def _solid_newton(fsi, u, free, lf, held=None, target=None, tol=1e-10, maxiter=30):
-    """Newton iterations of the solid's static equilibrium at load fraction ``lf``.
-
-    ``held`` dofs are moved to ``target`` (same length) in the first
-    iteration through the tangent (a lifted Dirichlet increment), so a
-    prescribed jump does not distort the elements next to it.
-    """
-    from scipy.sparse.linalg import spsolve
-    from ...solid.forms import point_fields
-
-    scale = max(float(np.abs(u).max()), 1e-6)
-    for it in range(1, maxiter + 1):
-        r, K = np.zeros(fsi.nv), None
-        for reg in fsi.regions:
-            fl = point_fields(reg.law, reg.basis.interpolate(u), None, reg.X, True, False)
-            kw = {k: a for k, a in fl.items() if isinstance(a, np.ndarray) and a.ndim >= 2}
-            r += reg.props.E * reg.forms.residual_u.assemble(reg.basis, **kw) - lf * reg.gravity_load
-            Kr = reg.props.E * reg.forms.tangent_uu.assemble(reg.basis, **kw)
-            K = Kr if K is None else K + Kr
-        K = K.tocsr()
-        rhs = -r[free]
-        if held is not None:
-            jump = target - u[held]
-            rhs -= K[free][:, held] @ jump
-            u[held] = target
-        du = spsolve(K[free][:, free].tocsc(), rhs)
-        u[free] += du
-        scale = max(scale, float(np.abs(u).max()))
-        log.debug("solid static lf=%.3f it=%d |r|=%.3e |du|=%.3e", lf, it, np.linalg.norm(rhs), np.abs(du).max())
-        if np.abs(du).max() <= tol * scale + 1e-15:
-            return u, it
-    raise ConvergenceError(f"bell static solve did not converge at load fraction {lf:.2f}")
-
-
-def _held_free(fsi):
-    held = np.concatenate(list(fsi.motion_dofs.values()) + [fsi.symmetry_dofs])
-    return np.setdiff1d(fsi.solid_dofs, held)
-
-
-def preload(fsi, steps: int = 3) -> dict:
-    """Apply the net weight to the CAD shape: solid-only static solve, then the ALE extension.
-
-    The apex and the string line are held; the result is written into
-    ``fsi.u`` (solid displacement + fluid mesh), so the time stepping starts
-    from this prestressed equilibrium.
-
-    Returns
-    -------
-    dict with ``newton_iterations`` (per load step) and ``max_displacement_mm``.
-    """
-    free = _held_free(fsi)
-    u = np.zeros(fsi.nv)
-    its = []
-    for lf in np.linspace(1.0 / steps, 1.0, steps):
-        u, it = _solid_newton(fsi, u, free, lf)
-        its.append(it)
-    um, _ = fsi.mesh_motion.update(u, fsi.t)
-    fsi.u = um
-    return {"newton_iterations": its, "max_displacement_mm": 1e3 * float(np.abs(u[fsi.solid_dofs]).max())}
-
-
-def static_pull(fsi, points: dict, string_mm, steps: int = 10) -> dict:
-    """Solid-only static response (no water, net weight on) to a string displacement.
-
-    Parameters
-    ----------
-    fsi : MonolithicFSI
-        A built bell case (its state is not changed).
-    points : dict of str -> int
-        Named vertices to report (e.g. ``tmesh.points``).
-    string_mm : (2,) array, mm
-        (r, z) displacement of the attachment line, reached in ``steps`` increments.
-
-    Returns
-    -------
-    dict name -> (2,) displacement in mm of each named vertex, relative to the
-    rest shape (net weight only).
-    """
-    free = _held_free(fsi)
-    bc = fsi.motion_dofs
-    sd = bc["string" if "string" in bc else "point:string"]
-    u, _ = _solid_newton(fsi, np.zeros(fsi.nv), free, 1.0)
-    rest = u.copy()
-    for f in np.linspace(1.0 / steps, 1.0, steps):
-        target = 1e-3 * f * np.asarray(string_mm, float)[sd % 2]
-        u, _ = _solid_newton(fsi, u, free, 1.0, held=sd, target=target)
-    nd = fsi.bv.nodal_dofs
-    return {k: 1e3 * (u - rest)[nd[:, v]] for k, v in points.items()}
-
-
-class _Writers:
-    """CSV rows flushed per step; shape snapshots, VTK series and vorticity frames per frame."""
-
-    def __init__(self, out: Path, fsi, tm, setup: BellSetup):
-        from ..output import PvdSeries
-
-        self.out, self.setup = out, setup
-        (out / "frames").mkdir(parents=True, exist_ok=True)
-        g = setup.geometry
-        self.mid0 = g.mid(np.linspace(0.0, g.radius, 41))[0]
-        self._probe = (None, None)
-        self.csv = CsvSeries(out, {
-            "forces.csv": ["t_s", "fz_N", "fr_diag_N", "string_dr_mm", "string_dz_mm", "phase", "mesh_jmin"],
-            "margin.csv": ["t_s", "margin_r_mm", "margin_z_mm", "string_r_mm", "string_z_mm"],
-            "vortex.csv": list(VORTEX_COLUMNS),
-            "shape.csv": ["t_s", "s_index", "r_mm", "z_mm"],
-            "remesh.csv": ["t_s", "jmin_before", "fluid_elements_before", "fluid_elements_after", "mass_error",
-                           "momentum_error", "kinetic_error", "fz_next_old_N", "fz_next_new_N", "force_jump"]})
-        self.pvd = PvdSeries(out, "bell")
-        self.frames: list[Path] = []
-        self.shapes: list[tuple[float, np.ndarray]] = []
-        self.vortex_rows: list[dict] = []
-        self.force_t, self.force_z = [], []
-
-    def vortex(self, fsi, margin_mm):
-        """The vortex measures of the current state (:func:`matcal.fsi.vortex.solver_measures`), a row."""
-        from ..vortex import solver_measures, vortex_row
-
-        g = self.setup.geometry
-        m = solver_measures(fsi, 1e-3 * np.asarray(margin_mm, float), VORTEX_WINDOW_R * g.radius, jet=-1)
-        self.csv.row("vortex.csv", vortex_row(fsi.t, m))
-        self.vortex_rows.append(dict(t_s=fsi.t, **m))
-
-    def row(self, t, f, d_mm, margin_mm, string_mm, phase, jmin):
-        self.force_t.append(t)
-        self.force_z.append(f[1])
-        self.csv.row("forces.csv", [f"{t:.6f}", f"{f[1]:.6e}", f"{f[0]:.6e}", f"{d_mm[0]:.5f}",
-                                    f"{d_mm[1]:.5f}", PHASES[phase], f"{jmin:.4f}"])
-        self.csv.row("margin.csv", [f"{t:.6f}"] + [f"{x:.5f}" for x in (*margin_mm, *string_mm)])
-
-    def remeshed(self, rep, fz_old, fz_new, jump):
-        self.csv.row("remesh.csv", [f"{rep.t:.6f}", f"{rep.jmin_before:.4f}", rep.elements_before, rep.elements_after,
-                                    f"{rep.mass_error:.3e}", f"{rep.momentum_error:.3e}", f"{rep.kinetic_error:.3e}",
-                                    f"{fz_old:.6e}" if fz_old is not None else "", f"{fz_new:.6e}",
-                                    f"{jump:.3e}" if jump is not None else ""])
-
-    def _mid_displacement(self, fsi):
-        """Solid displacement (2, 41) at the reference mid-surface points (through remeshes)."""
-        from skfem import Basis, ElementTriP2, ElementVector
-        from ..remesh import solid_probes, solid_reference, total_displacement
-
-        ref = solid_reference(fsi)
-        if self._probe[0] is not ref:
-            basis = Basis(ref, ElementVector(ElementTriP2()))
-            self._probe = (ref, solid_probes(basis, ref.subdomains["solid"], self.mid0))
-        return (self._probe[1] @ total_displacement(fsi)).reshape(2, -1)
-
-    def frame(self, fsi, k: int):
-        from ..output import axisym_vorticity_png
-
-        self.pvd.add(fsi, k)
-        xy = 1e3 * (self.mid0 + self._mid_displacement(fsi)).T
-        for i, (r, z) in enumerate(xy):
-            self.csv.row("shape.csv", [f"{fsi.t:.6f}", i, f"{r:.5f}", f"{z:.5f}"], flush=False)
-        self.csv.files["shape.csv"].flush()
-        self.shapes.append((fsi.t, xy))
-        g = self.setup.geometry
-        png = self.out / f"frames/vorticity_{k:04d}.png"
-        swim = fsi.body_state is not None
-        dz = 1e3 * fsi.body_state.Z if swim else 0.0  # a swimmer: the view follows it
-        view = (1e3 * (g.radius + 0.045), 1e3 * (-g.height - 0.1) + dz, 1e3 * 0.04 + dz)
-        where = f", body z = {dz:+.2f} mm" if swim else ""
-        axisym_vorticity_png(png, fsi, view, title=f"t = {fsi.t:.3f} s{where}", vmax=self.setup.frame_vmax,
-                             outline_mm=self.shapes[0][1], body_z_mm=xy[0, 1] if swim else None)
-        self.frames.append(png)
-
-    def close(self, t, margin_mm, string_mm):
-        from ..output import margin_png
-
-        from ...report.vortexplots import vortex_png
-
-        self.csv.close()
-        if len(t):
-            margin_png(self.out / "margin.png", t, margin_mm, string_mm, self.shapes)
-        if len(self.vortex_rows) > 1:
-            vortex_png(self.out / "vortex.png", self.vortex_rows, np.array(self.force_t), np.array(self.force_z))
-        close_frames(self.out, self.frames)
-
-
 def remesh_sizes(fsi, resolution="coarse", setup: BellSetup = BellSetup()):
     """Element sizes of a bell remesh: the preset's, the refinement box around the bell as it is now."""
     from ..remesh import RemeshSizes
@@ -525,8 +342,8 @@ def run(calibration, cycles: float = 1, resolution="coarse", out_dir="bell-out",
         n_steps = min(n_steps, int(max_steps))
     every = max(1, int(round(gait.cycle_s / fsi.dt / setup.frames_per_cycle)))
     out.mkdir(parents=True, exist_ok=True)
-    wr = _Writers(out, fsi, tm, setup)
-    sw = _swim_series(out, fsi) if setup.swim else None
+    wr = BellWriters(out, fsi, tm, setup)
+    sw = swim_series(out, fsi) if setup.swim else None
 
     def position(name):
         t = fsi.tmesh
@@ -562,34 +379,11 @@ def run(calibration, cycles: float = 1, resolution="coarse", out_dir="bell-out",
             sw.csv.close()
     summary = None
     if sw is not None:
-        summary = _swim_summary(out, sw, tm, fsi, setup, np.array(margins).reshape(-1, 2),
+        summary = swim_summary_json(out, sw, tm, fsi, setup, np.array(margins).reshape(-1, 2),
                                 np.array(strings).reshape(-1, 2))
     return BellResult(np.array(ts), np.array(fz), np.array(margins).reshape(-1, 2),
                       np.array(strings).reshape(-1, 2), rest, fsi.n_dofs, len(ts), fsi.dt,
                       np.array(walls), out, summary)
-
-
-def _swim_series(out: Path, fsi):
-    from ..runner import CsvSeries
-    from ..swim import SWIM_COLUMNS, SwimSeries
-
-    string = "string" if "string" in fsi.motion_dofs else "point:string"
-    return SwimSeries(CsvSeries(out, {"swim.csv": SWIM_COLUMNS}), string)
-
-
-def _swim_summary(out: Path, sw, tm, fsi, setup: BellSetup, margins_mm, strings_mm) -> dict:
-    """The swimming figures (:func:`matcal.fsi.swim.swim_summary`), also written to ``swim.json``."""
-    import json
-
-    from ..swim import bell_mass_and_weight, swim_summary
-
-    m_bell, _ = bell_mass_and_weight(tm, {r.name: r.props for r in fsi.regions})
-    stroke = float(np.linalg.norm(strings_mm, axis=1).max()) if len(strings_mm) else 0.0
-    s = swim_summary(sw, setup.gait.cycle_s, 2 * setup.geometry.radius, m_bell + fsi.body.mass_kg,
-                     setup.fluid.nu, margins_mm[:, 0], stroke)
-    s.update(bell_mass_kg=m_bell, hull_mass_kg=fsi.body.mass_kg, hull_force_N=fsi.body.force_N)
-    (out / "swim.json").write_text(json.dumps(s, indent=2) + "\n")
-    return s
 
 
 #: Alias used by benchmarks/fsi.py and the brief's name.
