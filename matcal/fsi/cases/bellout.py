@@ -71,7 +71,8 @@ class BellWriters:
     def _mid_displacement(self, fsi):
         """Solid displacement (2, 41) at the reference mid-surface points (through remeshes)."""
         from skfem import Basis, ElementTriP2, ElementVector
-        from ..remesh import solid_probes, solid_reference, total_displacement
+        from ..locate import solid_probes
+        from ..remesh import solid_reference, total_displacement
 
         ref = solid_reference(fsi)
         if self._probe[0] is not ref:
