@@ -74,8 +74,10 @@ def ring(args):
           f"dz = {m[k, 1] - rest[1]:+.2f} mm")
     for comp, name in ((0, "r"), (1, "z")):
         fit = ringdown_fit(t[after], m[after, comp])
-        print(f"  margin {name}: damped period {fit.period_s:.3f} s, natural {fit.natural_period_s:.3f} s, "
-              f"zeta {fit.zeta:.3f}, end value {fit.x_inf:.2f} mm (from rest {fit.x_inf - rest[comp]:+.2f}), "
+        lo_t, hi_t = fit.natural_period_ci95
+        lo_z, hi_z = fit.zeta_ci95
+        print(f"  margin {name}: damped period {fit.period_s:.3f} s, natural {fit.natural_period_s:.3f} s "
+              f"[{lo_t:.3f}, {hi_t:.3f}], zeta {fit.zeta:.3f} [{lo_z:.3f}, {hi_z:.3f}], end value {fit.x_inf:.2f} mm (from rest {fit.x_inf - rest[comp]:+.2f}), "
               f"rms misfit {fit.rms_residual:.2f} mm")
         if comp == 0:
             ratio = (fit.natural_period_s / t_dry) ** 2 - 1

@@ -51,6 +51,23 @@ def test_ringdown_fit_recovers_period_and_damping(period, zeta, noise):
     assert fit.x_inf == pytest.approx(-30.0, abs=tol * 30 + (0.5 if noise else 0))
 
 
+def test_ringdown_fit_intervals_cover_the_truth():
+    """The 95 % intervals of zeta and the natural period hold the true values in most noisy draws
+    (binomial: 20 draws at 95 % coverage give fewer than 16 with probability 3e-4)."""
+    period, zeta = 2.0, 0.12
+    t = np.linspace(0.0, 8.0, 161)
+    wn = 2 * np.pi / period
+    clean = 5.0 * np.exp(-zeta * wn * t) * np.cos(wn * np.sqrt(1 - zeta ** 2) * t + 0.3)
+    hits_z = hits_t = 0
+    for seed in range(20):
+        x = clean + 0.1 * np.random.default_rng(seed).standard_normal(t.size)
+        fit = ringdown_fit(t, x)
+        hits_z += fit.zeta_ci95[0] <= zeta <= fit.zeta_ci95[1]
+        hits_t += fit.natural_period_ci95[0] <= period <= fit.natural_period_ci95[1]
+        assert fit.zeta_ci95[1] - fit.zeta_ci95[0] < 0.5 * zeta
+    assert hits_z >= 16 and hits_t >= 16
+
+
 def test_ringdown_fit_refuses_short_series():
     with pytest.raises(InputError, match="8"):
         ringdown_fit(np.arange(5.0), np.ones(5))

@@ -108,6 +108,8 @@ class Ringdown:
     x_inf : float             end value (units of the series)
     amplitude : float
     rms_residual : float      root-mean-square misfit (units of the series)
+    natural_period_ci95 : (2,) tuple, s   95 % interval of ``natural_period_s``
+    zeta_ci95 : (2,) tuple                95 % interval of ``zeta``
     """
 
     period_s: float
@@ -116,16 +118,50 @@ class Ringdown:
     x_inf: float
     amplitude: float
     rms_residual: float
+    natural_period_ci95: tuple = (float("nan"), float("nan"))
+    zeta_ci95: tuple = (float("nan"), float("nan"))
 
 
 def _model(t, x_inf, a, zw, wd, phi):
     return x_inf + a * np.exp(-zw * t) * np.cos(wd * t + phi)
 
 
+def _start(t, x):
+    """Start values (x_inf, a, zeta omega_n, omega_d, phi) read off the series itself."""
+    dx = np.diff(x)
+    ext = np.flatnonzero(np.sign(dx[1:]) != np.sign(dx[:-1])) + 1
+    if len(ext) >= 2:
+        T0 = 2.0 * float(np.mean(np.diff(t[ext])))
+    elif len(ext) == 1:
+        T0 = 2.0 * t[ext[0]]
+    else:
+        T0 = 4.0 * t[-1]
+    x0 = float(np.mean(x[-max(2, len(x) // 4):]))
+    a0 = float(x[0] - x0)
+    return x0, (a0 if a0 else float(np.ptp(x))), 0.1 * 2 * np.pi / T0, 2 * np.pi / T0, 0.0
+
+
+def _derived_ci95(res, fn):
+    """95 % interval of ``fn(zw, wd)`` by linear propagation of the fit's (zw, wd) covariance."""
+    from ..fit.result import ci95_interval
+
+    i, j = res.names.index("decay_rate"), res.names.index("omega_d")
+    zw, wd = res.params["decay_rate"].value, res.params["omega_d"].value
+    h = 1e-7 * max(abs(zw), abs(wd))
+    g = np.array([(fn(zw + h, wd) - fn(zw - h, wd)) / (2 * h), (fn(zw, wd + h) - fn(zw, wd - h)) / (2 * h)])
+    cov = res.covariance[np.ix_([i, j], [i, j])]
+    var = float(g @ cov @ g)
+    se = np.sqrt(var) if np.isfinite(var) and var >= 0 else float("inf")
+    return ci95_interval(float(fn(zw, wd)), float(se), res.dof)
+
+
 def ringdown_fit(t: np.ndarray, x: np.ndarray) -> Ringdown:
     """Fit ``x(t) = x_inf + a exp(-zeta omega_n t) cos(omega_d t + phi)`` (least squares).
 
-    The start values come from the series itself: the end value from its last
+    The fit goes through :func:`matcal.fit.result.least_squares_fit` with
+    named parameters (x_inf, amplitude, decay_rate = zeta omega_n >= 0,
+    omega_d > 0, phase), so the period and zeta come with 95 % intervals. The
+    start values come from the series itself: the end value from its last
     quarter, the period from the spacing of its extrema (or, with one extremum
     only, four times the rise time to it), so the fit starts near the answer.
 
@@ -139,31 +175,24 @@ def ringdown_fit(t: np.ndarray, x: np.ndarray) -> Ringdown:
     InputError
         Fewer than 8 points, or a fit that does not converge to a finite oscillation.
     """
-    from scipy.optimize import curve_fit
+    from ..errors import ConvergenceError
+    from ..fit.result import Parameter, least_squares_fit
 
     t = np.asarray(t, float) - float(t[0])
     x = np.asarray(x, float)
-    if len(t) < 8 or not np.isfinite(x).all():
+    if len(t) < 8 or not np.isfinite(x).all() or not np.isfinite(t).all():
         raise InputError("ringdown_fit needs at least 8 finite points")
-    dx = np.diff(x)
-    ext = np.flatnonzero(np.sign(dx[1:]) != np.sign(dx[:-1])) + 1
-    if len(ext) >= 2:
-        T0 = 2.0 * float(np.mean(np.diff(t[ext])))
-    elif len(ext) == 1:
-        T0 = 2.0 * t[ext[0]]
-    else:
-        T0 = 4.0 * t[-1]
-    x0 = float(np.mean(x[-max(2, len(x) // 4):]))
-    a0 = float(x[0] - x0)
-    p0 = [x0, a0 if a0 else float(np.ptp(x)), 0.1 * 2 * np.pi / T0, 2 * np.pi / T0, 0.0]
+    x0, a0, zw0, wd0, phi0 = _start(t, x)
+    params = [Parameter("x_inf", x0), Parameter("amplitude", a0), Parameter("decay_rate", zw0, min=0.0, unit="1/s"),
+              Parameter("omega_d", wd0, min=1e-6 * wd0, unit="rad/s"), Parameter("phase", phi0, unit="rad")]
     try:
-        p, _ = curve_fit(_model, t, x, p0=p0, maxfev=20000)
-    except RuntimeError as exc:
+        res = least_squares_fit(lambda p: _model(t, *p) - x, params, max_nfev=20000)
+    except ConvergenceError as exc:
         raise InputError(f"ringdown_fit did not converge: {exc}") from None
-    x_inf, a, zw, wd, phi = p
-    wd = abs(wd)
-    if not (np.isfinite(p).all() and wd > 0):
+    x_inf, a, zw, wd, phi = (res.params[n].value for n in ("x_inf", "amplitude", "decay_rate", "omega_d", "phase"))
+    if not (np.isfinite([x_inf, a, zw, wd, phi]).all() and wd > 0):
         raise InputError("ringdown_fit: no finite oscillation")
     wn = float(np.hypot(wd, zw))
-    rms = float(np.sqrt(np.mean((_model(t, *p) - x) ** 2)))
-    return Ringdown(2 * np.pi / wd, 2 * np.pi / wn, float(zw / wn), float(x_inf), float(abs(a)), rms)
+    return Ringdown(2 * np.pi / wd, 2 * np.pi / wn, float(zw / wn), float(x_inf), float(abs(a)), res.rms,
+                    natural_period_ci95=_derived_ci95(res, lambda z, w: 2 * np.pi / np.hypot(w, z)),
+                    zeta_ci95=_derived_ci95(res, lambda z, w: z / np.hypot(w, z)))
