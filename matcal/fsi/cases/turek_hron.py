@@ -19,7 +19,7 @@ from ..coupling import MonolithicFSI, SolidProperties
 from ..fluid import FluidProperties
 from ..meshing import turek_hron
 
-__all__ = ["CASES", "REFERENCE", "TimeSeries", "setup", "run", "save_checkpoint"]
+__all__ = ["CASES", "REFERENCE", "TimeSeries", "setup", "run", "save_checkpoint", "transfer_checkpoint"]
 
 log = logging.getLogger(__name__)
 
@@ -109,6 +109,46 @@ def save_checkpoint(fsi: MonolithicFSI, path) -> None:
     atomic_write_bytes(path, buf.getvalue(), force=True)
 
 
+def _load_state(fsi: MonolithicFSI, path) -> None:
+    try:
+        with np.load(path) as z:
+            fsi.restore({k: z[k] for k in z.files})
+    except OSError as e:
+        raise InputError(f"cannot read the checkpoint {path}: {e}") from None
+
+
+def transfer_checkpoint(case: str, src, dst, old: dict, new: dict):
+    """Move a checkpoint onto another mesh of the same case (:func:`matcal.fsi.refine.transfer_state`).
+
+    Parameters
+    ----------
+    case : str
+    src, dst : path
+        Checkpoint of the solver ``setup(case, **old)`` and the one written for ``setup(case, **new)``
+        (refused if it exists).
+    old, new : dict
+        :func:`setup` keywords of the two meshes (``h_solid``, ``h_fluid``, ``dt``, ``theta``).
+
+    Returns
+    -------
+    report : TransferReport
+    tips : (2, 2) ndarray, m   point A on the old and on the new mesh
+    """
+    import os
+
+    from ..refine import transfer_state
+
+    if os.path.exists(dst):
+        raise InputError(f"checkpoint {dst} exists: give another path")
+    fo, to = setup(case, **old)
+    _load_state(fo, src)
+    fn, tn = setup(case, **new)
+    state, rep = transfer_state(fo, fn)
+    fn.restore(state)
+    save_checkpoint(fn, dst)
+    return rep, np.array([fo.displacement_at(to.points["A"]), fn.displacement_at(tn.points["A"])])
+
+
 def run(case: str = "FSI1", t_end: float = 10.0, progress=None, checkpoint=None, every: int = 100,
         resume: bool = False, **setup_kw) -> TimeSeries:
     """Time-step a benchmark case to ``t_end`` and record point A and the forces.
@@ -127,11 +167,7 @@ def run(case: str = "FSI1", t_end: float = 10.0, progress=None, checkpoint=None,
     if resume:
         if checkpoint is None:
             raise InputError("resume needs the checkpoint file")
-        try:
-            with np.load(checkpoint) as z:
-                fsi.restore({k: z[k] for k in z.files})
-        except OSError as e:
-            raise InputError(f"cannot read the checkpoint {checkpoint}: {e}") from None
+        _load_state(fsi, checkpoint)
         log.info("resumed %s from %s at t = %.4f s", case, checkpoint, fsi.t)
     rows = []
     A = tm.points["A"]
