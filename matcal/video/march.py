@@ -24,7 +24,7 @@ import numpy as np
 from ..errors import MeasurementError
 
 __all__ = ["Station", "sample_image", "normal_profile", "edges_opaque", "edges_rims",
-           "edges_box", "measure_station", "detect_look", "march", "tip_end", "end_rim", "end_axis",
+           "edges_box", "measure_station", "detect_look", "march", "predict", "tip_end", "end_rim", "end_axis",
            "nanmean_rows", "finite_median", "finite_max"]
 
 
@@ -98,18 +98,24 @@ def edges_opaque(o, v, w_exp):
     return res[0], res[1], lvl_in - lvl_out
 
 
-def edges_rims(o, v, w_exp):
+def edges_rims(o, v, w_exp, masked: bool = False):
     """The two rim peaks of a translucent strip -> (left, right, contrast) or None.
 
     The pair of local maxima whose spacing is closest to the expected width
     (0.7-1.2 ``w_exp``) and whose weaker peak is strongest wins; each peak is
-    then refined to its centroid.
+    then refined to its centroid. Any NaN sample gives None, unless
+    ``masked`` (NaN marks masked grid-line pixels): then NaN samples hold no
+    peak, and a profile with a third of its band masked gives None.
     """
-    outer = v[np.abs(o) > 0.8 * w_exp]
-    if len(outer) < 4 or np.isnan(v).any():
+    fin = np.isfinite(v)
+    outer = v[(np.abs(o) > 0.8 * w_exp) & fin]
+    inner = np.abs(o) < 0.8 * w_exp
+    if not masked and not fin.all():
         return None
+    if len(outer) < 4 or np.count_nonzero(fin & inner) < (2 * np.count_nonzero(inner)) // 3:
+        return None                 # off the frame, or a masked line hides a third of it
     base = np.median(outer)
-    pk = np.nonzero((v[1:-1] > v[:-2]) & (v[1:-1] >= v[2:]))[0] + 1
+    pk = np.nonzero((v[1:-1] > v[:-2]) & (v[1:-1] >= v[2:]))[0] + 1   # NaN: no peak
     pk = pk[np.abs(o[pk]) < 0.8 * w_exp]
     if len(pk) < 2:
         return None
@@ -123,7 +129,7 @@ def edges_rims(o, v, w_exp):
     res = []
     for k in (pk[i], pk[j]):
         win = slice(max(k - 6, 0), k + 7)
-        wv = np.maximum(v[win] - base, 0.0)
+        wv = np.nan_to_num(np.maximum(v[win] - base, 0.0))
         res.append(float(o[win] @ wv / wv.sum()) if wv.sum() > 0 else float(o[k]))
     return res[0], res[1], float(score[i, j] - base)
 
@@ -164,10 +170,14 @@ def edges_box(o, v, w_exp):
     return cen - 0.5 * w_exp, cen + 0.5 * w_exp, float(b - base)
 
 
-def measure_station(E, p, t, w_exp, look):
-    """The station at ``p`` across direction ``t`` with the edge finder of ``look``, or None."""
+def measure_station(E, p, t, w_exp, look, masked: bool = False):
+    """The station at ``p`` across direction ``t`` with the edge finder of ``look``, or None.
+    ``masked``: NaN in ``E`` marks masked pixels (translucent rims, :func:`edges_rims`)."""
     o, v = normal_profile(E, p, t, 1.6 * w_exp)
-    r = {"opaque": edges_opaque, "box": edges_box}.get(look, edges_rims)(o, v, w_exp)
+    if look in ("opaque", "box"):
+        r = (edges_opaque if look == "opaque" else edges_box)(o, v, w_exp)
+    else:
+        r = edges_rims(o, v, w_exp, masked=masked)
     if r is None:
         return None
     lo, hi, con = r
@@ -186,17 +196,33 @@ def detect_look(E, p, t, w_exp) -> str:
 
 
 def march(E, start, t0, w_exp, step_px, look, max_len_px, max_miss: int = 3, tan_k: int = 3,
-          min_con: float = 0.5):
+          min_con: float = 0.5, lines=None):
     """Follow the strip from ``start`` along ``t0``; returns the list of stations.
 
-    The march direction is the chord over the last ``tan_k`` stations; a
-    station counts when its contrast exceeds ``min_con`` times the median.
+    The next station lies along the chord over the last ``tan_k`` stations;
+    a station counts when its contrast exceeds ``min_con`` times the median.
+
+    ``lines`` : (h, w) float32, optional
+        1 on pixels of a predicted grid line (e.g.
+        :func:`matcal.video.strip.major_line_pixels`), NaN in ``E`` on them
+        (a translucent strip's faint rims). The next station is then
+        predicted on the parabola through the centres of the last two strip
+        widths (at least ``tan_k`` stations, :func:`predict`): a chord of a
+        few stations spaced below a strip width turns by ~(edge noise / step)
+        radians and aims the cross-section askew, and after a miss a bent
+        strip is not left along a straight chord. A missed station whose
+        band (within 0.6 widths of the axis) meets a line is not counted as a
+        miss: a line crossing the strip at an angle theta hides it over
+        ``(w + line) / sin(theta)``; such coasting is bounded by three strip
+        widths (a crossing at 20 deg or steeper) plus the ``max_miss`` stations.
     """
-    st = measure_station(E, start, t0, w_exp, look)
+    st = measure_station(E, start, t0, w_exp, look, masked=lines is not None)
     if st is None or st.contrast <= 0 or not (0.5 < st.width / w_exp < 1.8):
         raise MeasurementError("strip not found at the clamp edge")
     out = [st]
-    misses = 0
+    misses = coast = 0
+    max_coast = int(np.ceil(3.0 * w_exp / step_px)) if lines is not None else 0
+    k_fit = max(tan_k, int(np.ceil(2.0 * w_exp / step_px)))
     h, w = E.shape
     p = st.c
     while len(out) * step_px < max_len_px:
@@ -205,11 +231,15 @@ def march(E, start, t0, w_exp, step_px, look, max_len_px, max_miss: int = 3, tan
         if len(out) >= 3:
             d = out[-1].c - out[-min(len(out), tan_k)].c
             t = d / np.linalg.norm(d)
-        p = (last.c if misses == 0 else p) + step_px * t
+        gap = misses + coast
+        if lines is not None and len(out) >= 4:   # on the parabola through the last two widths
+            p, t = predict(out, (gap + 1) * step_px, t, k=k_fit)
+        else:
+            p = (last.c if gap == 0 else p) + step_px * t
         margin = 0.6 * w_exp
         if not (margin < p[0] < w - 1 - margin and margin < p[1] < h - 1 - margin):
             raise MeasurementError("strip leaves the frame before its tip")
-        st = measure_station(E, p, t, w_exp, look)
+        st = measure_station(E, p, t, w_exp, look, masked=lines is not None)
         con_ref = np.median([s.contrast for s in out])
         wid_ref = np.median([s.width for s in out[-10:]])
         nrm = np.array([-t[1], t[0]])
@@ -217,15 +247,43 @@ def march(E, start, t0, w_exp, step_px, look, max_len_px, max_miss: int = 3, tan
                 and 0.7 < st.width / wid_ref < 1.35
                 and abs((st.c - p) @ nrm) < 0.3 * wid_ref)     # no sideways jump
         if not good:
+            if coast < max_coast and _meets_line(lines, p, nrm, 0.6 * w_exp):
+                coast += 1
+                continue
             misses += 1
             if misses >= max_miss:
                 break
             continue
-        misses = 0
+        misses = coast = 0
         d = st.c - last.c                 # tangent from the new centre
         st.t = d / np.linalg.norm(d)
         out.append(st)
     return out
+
+
+def predict(stations, dist, t_last, k: int = 9):
+    """Point and unit tangent ``dist`` px past the last station, on the parabola
+    (in the last chord's frame) through the centres of the last ``k`` stations;
+    the straight chord ``t_last`` while fewer than four stations are known."""
+    c = np.array([s.c for s in stations[-k:]])
+    last = c[-1]
+    if len(c) < 4:
+        return last + dist * t_last, t_last
+    n = np.array([-t_last[1], t_last[0]])
+    a, b = (c - last) @ t_last, (c - last) @ n
+    q = np.polyfit(a, b, 2)
+    b1, slope = np.polyval(q, dist), np.polyval(np.polyder(q), dist)
+    tt = (t_last + slope * n) / np.hypot(1.0, slope)
+    return last + dist * t_last + b1 * n, tt
+
+
+def _meets_line(lines, p, nrm, half_px) -> bool:
+    """True when the cross-section ``p +- half_px nrm`` meets a grid-line pixel of ``lines``."""
+    if lines is None:
+        return False
+    o = np.linspace(-half_px, half_px, max(int(2 * half_px), 3))
+    v = sample_image(lines, p + o[:, None] * nrm)
+    return bool(np.nanmax(v) >= 0.5) if np.isfinite(v).any() else False
 
 
 def tip_end(E, last: Station, w_exp, look):
@@ -247,10 +305,37 @@ def tip_end(E, last: Station, w_exp, look):
         f = (v[k - 1] - half) / (v[k - 1] - v[k])
         s = o[k - 1] + f * 0.25
     else:
-        s = end_rim(lambda q: sample_image(E, q), last.c, t, w_exp)
+        lo, hi = _rims_end(E, last, w_exp)
+        s = end_rim(lambda q: sample_image(E, q), last.c, t, w_exp, lo, hi)
         if s is None:
             raise MeasurementError("strip tip not found (strip may leave the frame)")
     return last.c + s * t
+
+
+def _rims_end(E, last: Station, w_exp) -> tuple:
+    """Window (lo, hi), in strip widths along ``last.t`` from ``last.c``, of a
+    translucent strip's end rim: half a width either side of where its two
+    long rims end (their darkness, median over a quarter width along the
+    axis, falls to half way between the rims' level behind ``last.c`` and the
+    paper's level 1.5-2.5 widths beyond). The end rim is a cross rim at the
+    end of the long ones; darkness further out (a grid line, compression
+    blocks) is paper. (-0.3, 2.0), the whole search, when no such fall is seen.
+    """
+    t = last.t
+    n = np.array([-t[1], t[0]])
+    o = np.arange(-1.0 * w_exp, 2.5 * w_exp, 0.25)
+    lanes = np.concatenate([sg * 0.5 * last.width + np.array([-1.0, 0.0, 1.0]) for sg in (-1, 1)])
+    A = nanmean_rows(sample_image(E, last.c + o[None, :, None] * t + lanes[:, None, None] * n))
+    k = max(int(round(0.125 * w_exp / 0.25)), 1)
+    A = np.array([finite_median(A[max(i - k, 0):i + k + 1]) for i in range(len(A))])
+    inner, outer = finite_median(A[(o < -0.2 * w_exp)]), finite_median(A[o > 1.5 * w_exp])
+    if not inner > outer:
+        return -0.3, 2.0
+    below = np.nonzero((o > -0.3 * w_exp) & (A < 0.5 * (inner + outer)))[0]
+    if len(below) == 0 or o[below[0]] > 1.5 * w_exp:
+        return -0.3, 2.0
+    s_a = o[below[0]] / w_exp
+    return max(s_a - 0.5, -0.3), min(s_a + 0.5, 2.0)
 
 
 def end_axis(stations, n: int = 16):

@@ -58,6 +58,12 @@ __all__ = ["StripMeasurement", "StripScene", "strip_scene", "measure_strip", "st
 
 log = logging.getLogger(__name__)
 
+#: the longest a strip can appear on the paper scale, in free lengths: magnified by
+#: parallax (a strip at depth h before the paper, camera at D: D/(D-h); 1.25 for
+#: h = D/5, beyond any admissible parallax of matcal.diagnose.registry); longer is
+#: not the strip (e.g. a march that ran along a grid line).
+MAX_APPARENT_LENGTH = 1.25
+
 
 @dataclass(frozen=True)
 class StripMeasurement:
@@ -316,6 +322,11 @@ def measure_strip(image, camera, spec, step_mm: float = 0.5, look: str | None = 
     tip_px = _rim_tip(E, stations, w_exp, lk)
     band = lk == "translucent" and (tip_px is None or _reach_px(clamp, stations, tip_px)
                                     < 0.9 * free_px)
+    if band:        # rims lost at a line crossing: follow them with the major lines masked
+        masked = _masked_rims(E, major_line_pixels(view, mmpp), clamp, start, t0, w_exp,
+                              step_mm / mmpp, free_px)
+        if masked is not None:
+            (stations, tip_px), band = masked, False
     if band:        # rims lost (e.g. along a grid line): follow the lightened band instead
         stations, tip_px = follow_band(img, camera, E, start, t0, w_exp, step_mm / mmpp,
                                        1.1 * free_px)
@@ -334,6 +345,9 @@ def measure_strip(image, camera, spec, step_mm: float = 0.5, look: str | None = 
     if s_mm[-1] < 0.6 * spec.geometry.free_length_mm:
         raise MeasurementError(f"strip not found: only {s_mm[-1]:.1f} mm of the "
                                f"{spec.geometry.free_length_mm:g} mm free length could be followed")
+    if s_mm[-1] > MAX_APPARENT_LENGTH * spec.geometry.free_length_mm:
+        raise MeasurementError(f"strip not found: {s_mm[-1]:.1f} mm followed, longer than the "
+                               f"{spec.geometry.free_length_mm:g} mm free length can appear")
     e_mm = camera.px_to_mm(edges.reshape(-1, 2)).reshape(-1, 2, 2)
     width_mm = np.hypot(*(e_mm[:, 1] - e_mm[:, 0]).T)
     return StripMeasurement(s_mm=s_mm, centerline_mm=xy, confidence=conf,
@@ -360,6 +374,42 @@ def _march_look(E, start, t0, w_exp, step_px, free_px, look=None):
     return (other, alt) if len(alt) > len(stations) else (lk, stations)
 
 
+def _masked_rims(E, lines, clamp, start, t0, w_exp, step_px, free_px):
+    """(stations, tip) of a translucent strip followed on its rims with the major grid
+    lines masked, or None when that does not reach 90 % of the free length.
+
+    Where a line crosses the strip at a shallow angle its residual beside a
+    faint rim mimics a rim pair, and one crossing just past the tip an end
+    rim: on ``E`` with the line pixels masked (:func:`_masked`) the march
+    coasts across the crossing (:func:`matcal.video.march.march` with
+    ``lines``) and the end rim is read off the lines. A march that ran along
+    a line (most centres on it) is not the strip.
+    """
+    Em = _masked(E, lines)
+    try:
+        st = march(Em, start, t0, w_exp, step_px, "translucent", 1.1 * free_px, lines=lines)
+    except MeasurementError:
+        return None
+    if _on_lines(lines, st) > 0.5:
+        return None
+    tip = _rim_tip(Em, st, w_exp, "translucent")
+    if tip is None or _reach_px(clamp, st, tip) < 0.9 * free_px:
+        return None
+    return st, tip
+
+
+def _masked(E, lines):
+    """``E`` with NaN on the grid-line pixels of ``lines`` (unchanged when None)."""
+    return E if lines is None else np.where(lines >= 0.5, np.float32(np.nan), E)
+
+
+def _on_lines(lines, stations) -> float:
+    """Share of the stations whose centre lies on a grid-line pixel of ``lines``."""
+    from .march import sample_image
+    v = sample_image(lines, np.array([s.c for s in stations]))
+    return float(np.mean(np.nan_to_num(v) >= 0.5))
+
+
 def _rim_tip(E, stations, w_exp, look):
     """The end edge after the march (:func:`tip_end`); None for a translucent strip
     whose end is not found (the lightened band is tried next)."""
@@ -379,22 +429,25 @@ def _reach_px(clamp, stations, tip_px) -> float:
 
 
 def _smooth(pts, window: int = 9):
-    """Savitzky-Golay (cubic) smoothing of station centres along the strip, (n, 2) px.
+    """Local cubic smoothing of station centres along the strip, (n, 2) px.
 
-    Over ``window`` stations (4 mm at the default step) a cubic follows the
-    bent strip exactly to third order; it averages the edge noise of each
-    station. The end stations use the cubic fitted to the first/last window.
+    Over ``window`` stations (4 mm at the default step) a cubic in the arc
+    length follows the bent strip exactly to third order; it averages the
+    edge noise of each station. The fit is in the chord length, so stations
+    missing where a grid line hid the strip leave no kink; the end stations
+    use the cubic fitted to the first/last window.
     """
     p = np.asarray(pts, float)
     n, h = len(p), window // 2
     if n < window:
         return p
-    k = np.arange(-h, h + 1, dtype=float)
-    V = np.vander(k, 4, increasing=True)               # (window, 4)
-    P = np.linalg.pinv(V)                              # coefficients from samples
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(p, axis=0).T))])
     out = np.empty_like(p)
-    for i in range(2):
-        out[h:n - h, i] = np.convolve(p[:, i], P[0][::-1], mode="valid")
-        out[:h, i] = V[:h] @ (P @ p[:window, i])
-        out[n - h:, i] = V[h + 1:] @ (P @ p[n - window:, i])
+    for i in range(n):
+        lo = min(max(i - h, 0), n - window)
+        si = s[lo:lo + window] - s[i]
+        sc = max(float(np.abs(si).max()), 1e-9)
+        V = np.vander(si / sc, 4, increasing=True)
+        coef, *_ = np.linalg.lstsq(V, p[lo:lo + window], rcond=None)
+        out[i] = coef[0]
     return out
