@@ -22,7 +22,7 @@ import numpy as np
 from ..errors import MeasurementError
 from .march import measure_station, sample_image
 
-__all__ = ["find_root", "band_score", "centre_root"]
+__all__ = ["find_root", "band_score", "rims_score", "centre_root"]
 
 
 def band_score(prof, step, half_w):
@@ -54,6 +54,24 @@ def band_score(prof, step, half_w):
     return box - np.maximum(left, right)
 
 
+def rims_score(prof, step, half_w):
+    """Two-rims score of a profile at every position, (n,) (NaN at the ends): the
+    weaker of the two samples ``half_w`` either side minus the highest of the
+    centre and the samples two half widths out (a translucent strip: dark
+    refracting rims, paper-like inside and beside). Same arguments as
+    :func:`band_score`."""
+    n = len(prof)
+    h = max(int(round(half_w / step)), 1)
+    i = np.arange(n)
+
+    def at(k):
+        ok = (k >= 0) & (k < n)
+        return np.where(ok, prof[np.clip(k, 0, n - 1)], np.nan)
+
+    rims = np.minimum(at(i - h), at(i + h))
+    return rims - np.maximum(np.maximum(at(i), at(i - 2 * h)), at(i + 2 * h))
+
+
 def find_root(E, clamp, w_exp, max_deg: float = 15.0, step_deg: float = 1.0, skip=None):
     """First station centre and direction of the strip leaving the clamp face.
 
@@ -83,22 +101,23 @@ def find_root(E, clamp, w_exp, max_deg: float = 15.0, step_deg: float = 1.0, ski
     b = np.arange(along.min() - 2.5 * w_exp, along.max() + 2.5 * w_exp, step)
     a = 0.5 * w_exp + np.arange(0.0, 3.0 * w_exp + 1e-9, max(0.5, 0.25 * w_exp))
     inside = (b > along.min() - 0.5 * w_exp) & (b < along.max() + 0.5 * w_exp)
-    score, deg, b0 = _scan(E, clamp, b, a, np.arange(-max_deg, max_deg + 1e-9, step_deg),
-                           inside, w_exp, skip)
-    if not np.isfinite(score) or score <= 0:
-        raise MeasurementError("strip not found at the clamp edge")
-    near = np.abs(b - b0) <= 0.5 * w_exp                     # refine the angle
-    _, deg, b0 = _scan(E, clamp, b, a, deg + np.arange(-1.0, 1.01, 0.125) * step_deg, near, w_exp,
-                       skip)
+    degs = np.arange(-max_deg, max_deg + 1e-9, step_deg)
     best = None
-    for dg in {deg, 0.0}:         # the scan's angle, and the face normal for a faint band
-        th = np.deg2rad(dg)
-        t = np.cos(th) * clamp.normal + np.sin(th) * clamp.d
-        b_at = b0 if dg == deg else float(((clamp.p0 + b0 * clamp.d + w_exp * np.cos(th) * t)
-                                           - clamp.p0) @ clamp.d)
-        r = _two_stations(E, clamp.p0 + b_at * clamp.d + 1.0 * w_exp * t, t, w_exp)
-        if r is not None and (best is None or r[0] > best[0]):
-            best = r
+    for score_fn in (band_score, rims_score):   # a band darker than the paper; two rims
+        score, deg, b0 = _scan(E, clamp, b, a, degs, inside, w_exp, skip, score_fn)
+        if not np.isfinite(score) or score <= 0:
+            continue
+        near = np.abs(b - b0) <= 0.5 * w_exp                     # refine the angle
+        _, deg, b0 = _scan(E, clamp, b, a, deg + np.arange(-1.0, 1.01, 0.125) * step_deg, near,
+                           w_exp, skip, score_fn)
+        for dg in {deg, 0.0}:     # the scan's angle, and the face normal for a faint band
+            th = np.deg2rad(dg)
+            t = np.cos(th) * clamp.normal + np.sin(th) * clamp.d
+            b_at = b0 if dg == deg else float(((clamp.p0 + b0 * clamp.d + w_exp * np.cos(th) * t)
+                                               - clamp.p0) @ clamp.d)
+            r = _two_stations(E, clamp.p0 + b_at * clamp.d + 1.0 * w_exp * t, t, w_exp)
+            if r is not None and (best is None or r[0] > best[0]):
+                best = r
     if best is None:
         raise MeasurementError("strip not found at the clamp edge")
     return best[1], best[2]
@@ -161,15 +180,17 @@ def _ray_mean(E, pts, skip):
     return np.where(np.isnan(v).any(axis=1) | (den < v.shape[1] / 3.0), np.nan, out)
 
 
-def _scan(E, clamp, b, a, degs, allowed, w_exp, skip=None):
-    """Best (score, angle deg, face position px) of the band over angles and positions."""
+def _scan(E, clamp, b, a, degs, allowed, w_exp, skip=None, score_fn=band_score):
+    """Best (score, angle deg, face position px) of the band over angles and positions
+    (``score_fn``: :func:`band_score` or :func:`rims_score`)."""
     best = (-np.inf, 0.0, 0.0)
     for deg in degs:
         th = np.deg2rad(deg)
         t = np.cos(th) * clamp.normal + np.sin(th) * clamp.d
         pts = clamp.p0 + b[:, None, None] * clamp.d + a[None, :, None] * t
         prof = _ray_mean(E, pts, skip)
-        sc = band_score(prof, b[1] - b[0], 0.6 * w_exp / np.cos(th))
+        hw = (0.6 if score_fn is band_score else 0.5) * w_exp / np.cos(th)
+        sc = score_fn(prof, b[1] - b[0], hw)
         sc = np.where(allowed & np.isfinite(sc), sc, -np.inf)
         k = int(np.argmax(sc))
         if sc[k] > best[0]:
