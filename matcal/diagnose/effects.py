@@ -111,6 +111,7 @@ class SagDiagnosis:
                 and len(f.tip_residuals) else np.zeros((len(f.residuals), 0)))
         segs = tuple(np.concatenate([e[1:], (wj * r)[np.argsort(s)], e[:1]])
                      for r, s, wj, e in zip(f.residuals, f.s_mm, w, ends))
+        segs = _with_face(segs, f.face_residuals)
         return Trial(f.rss, len(f.names), segs, f.result, {"E": f.E}, f, tuple(effects),
                      {"E": f.E})
 
@@ -185,9 +186,18 @@ def _split_like(r, segments, problem, f):
     """Weighted residual vector (points per frame, then tip/root terms) -> ordered pieces."""
     n = [len(m.s_mm) for m in problem.meas]
     pts = np.split(r[:sum(n)], np.cumsum(n)[:-1])
-    ends = r[sum(n):].reshape(-1, 2) if problem.use_tip else np.zeros((len(n), 0))
-    return tuple(np.concatenate([e[1:], p[np.argsort(m.s_mm)], e[:1]])
+    nend = 2 * len(n) if problem.use_tip else 0
+    ends = r[sum(n):sum(n) + nend].reshape(-1, 2) if problem.use_tip else np.zeros((len(n), 0))
+    segs = tuple(np.concatenate([e[1:], p[np.argsort(m.s_mm)], e[:1]])
                  for p, m, e in zip(pts, problem.meas, ends))
+    return _with_face(segs, r[sum(n) + nend:])
+
+
+def _with_face(segments, face):
+    """The clamp-face term (0 or 1 values) put before the first frame's root term."""
+    if face is None or not len(face):
+        return segments
+    return (np.concatenate([np.asarray(face, float), segments[0]]),) + tuple(segments[1:])
 
 
 # ------------------------------------------------------------------ decay

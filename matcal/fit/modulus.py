@@ -95,6 +95,10 @@ class Centerline:
     s_mm : (m,) arc length from the clamp edge, mm; centerline_mm : (m, 2) lab
     frame, mm; confidence : (m,) weights 0-1; t_s : frame time, s (None for a
     photo); scale_rel_std : 1-sigma relative uncertainty of the mm/px scale.
+    clamp_angle_rad : measured angle of the clamp block's face normal (towards
+    the strip) in the lab frame, rad (None: not measured); clamp_angle_weight_mm :
+    its weight in the fit, mm/rad = (the points' 1-sigma accuracy, mm) / (the
+    angle's 1-sigma, rad); 0 leaves the face out.
     """
 
     s_mm: np.ndarray
@@ -102,6 +106,8 @@ class Centerline:
     confidence: np.ndarray
     t_s: float | None = None
     scale_rel_std: float = 0.0
+    clamp_angle_rad: float | None = None
+    clamp_angle_weight_mm: float = 0.0
 
 
 def as_centerline(m, t_s=None) -> Centerline:
@@ -127,7 +133,11 @@ def as_centerline(m, t_s=None) -> Centerline:
         mpp, mps = getattr(m, "mm_per_px", None), getattr(m, "mm_per_px_std", None)
         rel = (mps / mpp) if (mpp and mps) else 0.0
     t = t_s if t_s is not None else getattr(m, "t_s", None)
-    return Centerline(s[ok], xy[ok], conf[ok], None if t is None else float(t), float(rel))
+    ang = getattr(m, "clamp_angle_rad", None)
+    wang = float(getattr(m, "clamp_angle_weight_mm", 0.0) or 0.0)
+    face = ang is not None and math.isfinite(float(ang)) and wang > 0
+    return Centerline(s[ok], xy[ok], conf[ok], None if t is None else float(t), float(rel),
+                      float(ang) if face else None, wang if face else 0.0)
 
 
 @dataclass(frozen=True)
@@ -148,6 +158,7 @@ class SagFit:
     nuisances: tuple
     tip_residuals: np.ndarray = None   # (2 frames,) weighted tangential end distances (tip, root), mm
     weighted: np.ndarray = None        # the whole weighted residual vector the fit minimised
+    face_residuals: np.ndarray = None  # (0 or 1,) weighted clamp-face angle term, mm
 
     @property
     def E(self) -> float:
@@ -187,6 +198,9 @@ class SagProblem:
         self.w = [np.sqrt(m.confidence) if weights == "confidence" else np.ones(len(m.s_mm))
                   for m in self.meas]
         self.times = np.array([m.t_s if m.t_s is not None else 0.0 for m in self.meas])
+        #: (measured clamp-face angle rad, weight mm/rad) or None: the frames share one clamp
+        self.face = next(((m.clamp_angle_rad, m.clamp_angle_weight_mm) for m in self.meas
+                          if m.clamp_angle_rad is not None and m.clamp_angle_weight_mm > 0), None)
         self._cache = {}
         self._warm = None
         self.nsolve = 0
@@ -306,6 +320,11 @@ class SagProblem:
                 vals, rows, _ = _end_terms(m, w * self.end_weight, curve, d, names)
                 tips += vals
                 tipJ += rows
+        if self.face is not None:         # the block turns with the specimen (gravity tilt)
+            ang, wf = self.face
+            p = dict(zip(names, x))
+            tips.append(wf * (p.get("gravity_tilt_rad", 0.0) - ang))
+            tipJ.append([wf if n == "gravity_tilt_rad" else 0.0 for n in names])
         r = np.concatenate(rs + [np.asarray(tips, float)])
         J = np.vstack(Js + ([np.asarray(tipJ, float)] if tips else []))
         return r, J, projs
@@ -357,8 +376,10 @@ class SagProblem:
         curves = tuple(c for c, _ in self.model_curves(x, names, with_jac=False))
         res = tuple(p.distance for p in projs)
         ntip = 2 * len(self.meas) if self.use_tip else 0
+        npts = sum(len(m.s_mm) for m in self.meas)
         return SagFit(x, tuple(names), result, res, tuple(m.s_mm for m in self.meas), curves,
-                      tuple(effects), self.nuisances, r[len(r) - ntip:].copy(), r.copy())
+                      tuple(effects), self.nuisances, r[npts:npts + ntip].copy(), r.copy(),
+                      r[npts + ntip:].copy())
 
     # ----------------------------------------------------------- uncertainty
     def _result(self, x, names, units, r, J, params) -> FitResult:
@@ -366,7 +387,12 @@ class SagProblem:
         Jo = J.copy()
         Jo[:, 0] /= E
         out_names = ("E",) + tuple(names[1:])
-        cov = covariance_from_jacobian(Jo, r) * _correlation_inflation(r, self.meas)
+        # the variance comes from the centerline: the face term adds information, and a
+        # face the model cannot turn (no tilt fitted) is not scatter of the points
+        rv = r.copy()
+        if self.face is not None:
+            rv[-1] = 0.0
+        cov = covariance_from_jacobian(Jo, rv) * _correlation_inflation(r, self.meas)
         fitted = {"E": Parameter("E", E, math.exp(params[0].min), math.exp(params[0].max),
                                  unit="Pa")}
         for p, v in zip(params[1:], x[1:]):
@@ -397,6 +423,8 @@ class SagProblem:
                     _, _, dirs = _end_terms(m, w, c, {}, ())
                     ends += [self.end_weight * w[j] * tan @ m.centerline_mm[j] for j, tan in dirs]
                 dr.append(np.array(ends))
+            if self.face is not None:
+                dr.append(np.zeros(1))          # an angle does not scale
             dr = np.concatenate(dr)
             sens = input_sensitivity(Jo, dr)
             res = res.with_input_uncertainty("scale", dict(zip(out_names, sens)), scale_std,

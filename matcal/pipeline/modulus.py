@@ -17,7 +17,8 @@ import numpy as np
 from ..errors import InputError
 from .progress import say
 
-__all__ = ["ModulusResult", "calibrate_modulus", "fit_media", "RESOLUTION_PX", "END_PX"]
+__all__ = ["ModulusResult", "calibrate_modulus", "fit_media", "clamp_face_angle", "RESOLUTION_PX",
+           "END_PX", "FACE_ANGLE_STD_DEG"]
 
 log = logging.getLogger(__name__)
 
@@ -27,6 +28,11 @@ RESOLUTION_PX = 0.1
 #: accuracy of the strip's ends along the strip (tip face, clamp edge), px: an order worse
 #: than its edges across the strip; weights the tangential end terms of the fit.
 END_PX = 1.0
+#: 1-sigma accuracy of the clamp face's angle against the grid, deg. Measured: the
+#: tracker's face line against the independent generator's block on 28 clean sag
+#: scenes (720p/1080p, PNG/JPEG, opaque and translucent strips) is off by 0.09 deg
+#: rms, 0.37 deg at most; a real block's machined face is straighter than that.
+FACE_ANGLE_STD_DEG = 0.15
 
 
 @dataclass(frozen=True)
@@ -113,9 +119,12 @@ def fit_media(media, spec, *, n_frames=8, model="solid", diagnose=True, times=No
                          f"got {spec.setup.test!r}")
     cam, raw, frame0, kind = _measure(str(media), spec, n_frames, times, progress)
     rel = cam.mm_per_px_std / cam.mm_per_px if cam.mm_per_px > 0 else 0.0
+    face_w = RESOLUTION_PX * cam.mm_per_px / np.radians(FACE_ANGLE_STD_DEG)
     ms = [Centerline(m.s_mm, m.centerline_mm, m.confidence,
                      t_s=float(t) if kind in ("video", "sequence") and len(raw) > 1 else None,
-                     scale_rel_std=float(rel)) for t, m in raw]
+                     scale_rel_std=float(rel),
+                     clamp_angle_rad=clamp_face_angle(cam, m, spec.setup.clamp_side),
+                     clamp_angle_weight_mm=float(face_w)) for t, m in raw]
     _say(progress, f"fitting E to {len(ms)} centerline(s) ...")
     t1 = time.perf_counter()
     prob = SagProblem(ms, spec, model=model, end_weight=RESOLUTION_PX / END_PX)
@@ -131,6 +140,24 @@ def fit_media(media, spec, *, n_frames=8, model="solid", diagnose=True, times=No
         diag = _with_limits(diag, spec, ms, RESOLUTION_PX / END_PX, 0.0)   # as rule (c) does
         times["diagnose"] = time.perf_counter() - t1
     return cam, raw, frame0, prob, plain, diag
+
+
+def clamp_face_angle(cam, m, side: str) -> float | None:
+    """Angle of the clamp block in the lab frame (rad, counter-clockwise, y up) from
+    the measured face line (``m.clamp_edge_px``): 0 for a face along the grid's
+    vertical. A block level with gravity in front of a tilted grid shows the tilt
+    (a plumb line); a compliant clamp turns the strip's root, not the block. None
+    for a top clamp or a face that was not measured."""
+    from ..video.strip import lab_axes
+    pts = getattr(m, "clamp_edge_px", None)
+    if side not in ("left", "right") or pts is None:
+        return None
+    q = cam.px_to_mm(np.asarray(pts, float).reshape(2, 2)) @ lab_axes(side).T
+    v = q[1] - q[0]
+    if not (np.all(np.isfinite(v)) and np.hypot(*v) > 0):
+        return None
+    v = v if v[1] >= 0 else -v
+    return float(np.arctan2(-v[0], v[1]))
 
 
 def _with_limits(diag, spec, ms, end_weight, systematic):
