@@ -216,3 +216,57 @@ def test_taper_record_keeps_the_plain_fit(spec):
     c = diagnose_sag(measure(*_case(spec, "parallax")[:2], noise=NOISE, seed=11, every=2), spec,
                      model="rod")
     assert "ambiguity" not in sag_result(c, c.before.state).budget["E"]
+
+
+# ------------------------------------------------------------- the clamp face as a plumb line
+FACE_SIGMA_MM = 0.012             # the points' accuracy (0.1 px at 0.12 mm/px)
+FACE_STD_DEG = 0.15               # the face angle's (matcal.pipeline.modulus.FACE_ANGLE_STD_DEG)
+
+
+@pytest.fixture(scope="module")
+def soft_spec():
+    """A 35 mm overhang of a soft (Ecoflex-like) strip: it hangs steeply at 70 kPa."""
+    return make_specimen("sag", material={"name": "Ecoflex 30", "density_kg_m3": 1070.0},
+                         geometry={"length_mm": 16.7 + 35.0})
+
+
+def _soft(spec, *, tilt_deg=0.0, clamp_k=None, face_deg=None, seed=1):
+    import dataclasses
+
+    from matcal.fit.modulus import as_centerline
+    s, xy = truth_sag(spec, 7.0e4, clamp_k=clamp_k)
+    m = as_centerline(measure(s, rotate(xy, math.radians(tilt_deg)), noise=FACE_SIGMA_MM,
+                              seed=seed, every=8))
+    if face_deg is not None:
+        m = dataclasses.replace(m, clamp_angle_rad=math.radians(face_deg),
+                                clamp_angle_weight_mm=FACE_SIGMA_MM / math.radians(FACE_STD_DEG))
+    return diagnose_sag(m, spec, model="rod", min_floor=FACE_SIGMA_MM, systematic=FACE_SIGMA_MM)
+
+
+def test_the_clamp_face_names_a_tilt_the_shape_cannot(soft_spec):
+    """A 0.6 deg tilt of a steeply hanging strip bends it like a 2.5 % change of E: the
+    shape alone does not name it; the block's face, turned with it, does."""
+    blind = _soft(soft_spec, tilt_deg=0.6)
+    assert not blind.effects and blind.before.params["E"] / 7.0e4 - 1 > 0.02
+    d = _soft(soft_spec, tilt_deg=0.6, face_deg=0.7)       # face measured 0.1 deg off
+    assert [e.name for e in d.effects] == ["gravity_tilt"], d.trials
+    assert d.effects[0].value == pytest.approx(-0.6, abs=0.1)   # the camera's view, left clamp
+    assert d.after.params["E"] == pytest.approx(7.0e4, rel=0.01)
+
+
+@pytest.mark.parametrize("face_deg,seed", [(0.3, 1), (-0.3, 2), (0.0, 3)])
+def test_a_level_face_keeps_a_clean_strip_clean(soft_spec, face_deg, seed):
+    """Face angles up to 2 of its sigmas off the grid's vertical name nothing."""
+    d = _soft(soft_spec, face_deg=face_deg, seed=seed)
+    assert not d.effects and not d.ambiguous, d.trials
+    assert d.after.params["E"] == pytest.approx(7.0e4, rel=0.01)
+
+
+def test_a_level_face_tells_a_compliant_clamp_from_a_tilt(soft_spec):
+    """A compliant clamp turns the root (0.55 deg) inside a level block: by its shape
+    alone the look-alike of a tilt; the face, along the grid, says which it is."""
+    alike = _soft(soft_spec, clamp_k=0.8, seed=2)
+    assert [set(a["names"]) for a in alike.ambiguous] == [{"clamp_rotation", "gravity_tilt"}]
+    d = _soft(soft_spec, clamp_k=0.8, face_deg=0.0, seed=2)
+    assert [e.name for e in d.effects] == ["clamp_rotation"], d.trials
+    assert d.after.params["E"] == pytest.approx(7.0e4, rel=0.01)
