@@ -384,6 +384,33 @@ class DecayDiagnosis:
         return {n: _value_halfwidth(trial.result.params[n]) for n in ("damping_ratio",
                                                                        "frequency_hz")}
 
+    def mimicked_rms(self, current: Trial, trial: Trial) -> float:
+        """RMS of what ``trial``'s effect explains that a tracker's error shapes could
+        mimic (:func:`matcal.diagnose.trackerror.mimicked_rms`; rule (c))."""
+        from .trackerror import mimicked_rms
+        r0, r1 = np.asarray(current.result.residual), np.asarray(trial.result.residual)
+        return mimicked_rms(self.t, self.x + r0, current.result.jacobian, r0 - r1)
+
+    def local_explained_rms(self, current: Trial, trial: Trial, share: float = 0.9) -> float:
+        """RMS of what ``trial``'s effect explains, over the shortest stretch of the trace
+        that holds ``share`` of it (rule (c): the residual it lowers where it acts).
+
+        A second mode that dies out within a few of its cycles explains a lot in the
+        first frames and nothing after; its RMS over the whole trace would dilute it
+        by the trace's length.
+        """
+        s = np.asarray(current.result.residual) - np.asarray(trial.result.residual)
+        e = np.concatenate([[0.0], np.cumsum(s * s)])
+        if not e[-1] > 0:
+            return 0.0
+        need = share * e[-1]
+        hi = np.searchsorted(e, e[:-1] + need)        # first end holding ``need`` from each start
+        ok = hi < e.size
+        if not ok.any():
+            return math.sqrt(e[-1] / s.size)
+        m = int(np.min(hi[ok] - np.arange(s.size)[ok]))
+        return math.sqrt(need / max(m, 1))
+
     def _backbone_points(self):
         """The trace's measured backbone on non-overlapping windows (computed once)."""
         if not hasattr(self, "_bb_points"):
@@ -441,6 +468,14 @@ class DecayDiagnosis:
         drift = float(np.ptp(pts["frequency_hz"])) if pts is not None else None
         flo, fhi = registry.mode2_frequency_range(setup)
         k = registry.harmonic_of(f2, f1, se_diff, drift)
+        # the model's own f2 within the same resolution of k f1: the frequency cannot tell
+        # the mode from the harmonic, its decay can
+        rate = None
+        if k is not None and self.mode2_hz and registry.harmonic_of(
+                self.mode2_hz, f1, se_diff, drift) == k:
+            rate = self._decays_unlike_harmonic(trial, k)
+        if rate is not None:
+            k = None
         failed = []
         if not flo <= f2 <= fhi:
             failed.append({"parameter": "mode2_hz", "value": f2, "unit": "Hz",
@@ -450,10 +485,51 @@ class DecayDiagnosis:
             failed.append({"parameter": "mode2_hz", "value": f2, "unit": "Hz",
                            "range": [k * f1, k * f1], "harmonic": k,
                            "why": "at a harmonic of the first mode"})
-        return {"frequency_hz": f2, "frequency_range_hz": (flo, fhi),
-                "model_mode2_hz": self.mode2_hz, "harmonic": k,
-                "f1_drift_hz": drift, "failed_mode2": failed}
+        out = {"frequency_hz": f2, "frequency_range_hz": (flo, fhi),
+               "model_mode2_hz": self.mode2_hz, "harmonic": k,
+               "f1_drift_hz": drift, "failed_mode2": failed}
+        if rate is not None:
+            out["not_a_harmonic"] = rate
+        return out
 
+    def _decays_unlike_harmonic(self, trial: Trial, k: int | None) -> dict | None:
+        """A component at ``k f1`` within the frequency resolution that decays unlike a harmonic.
+
+        A measurement harmonic of the swing (tracker nonlinearity in the
+        position up to degree ``k``, large-swing kinematics) is phase-locked at
+        exactly ``k f1`` and follows a power ``A1^j`` (``j <= k``) of the first
+        mode's amplitude: decay rate ``j zeta1 w1``. A second mode decays at its
+        own rate ``zeta2 w2``, several times faster for a strip whose damping
+        rises with frequency; when the model's f2 lies at ``k f1`` within the
+        fitted frequency's resolution the frequency cannot tell them apart, the
+        decay can (asked only then, :meth:`_mode2_checks`). The harmonic is fitted
+        in place of the mode (amplitude and phase by linear least squares on the
+        trace less the refit's first mode, the best ``j`` of 0..k); the mode is
+        not the harmonic when its two extra parameters (frequency, decay) lower
+        the BIC (on the refit's effective point count) by more than the margin
+        that tells look-alikes apart (:data:`matcal.diagnose.loop.AMBIGUITY_DBIC`).
+        Returns both rates (1/s) and that BIC difference then, else None.
+        """
+        if k is None:
+            return None
+        from .loop import AMBIGUITY_DBIC, _neff
+        p = dict(trial.params)
+        w1 = 2 * math.pi * p["frequency_hz"]
+        base = self.x - self.model(dict(p, mode2_ratio=0.0))
+        rss_h, rh = math.inf, 0.0
+        for j in range(k + 1):
+            e = np.exp(-j * p["damping_ratio"] * w1 * self.t)
+            M = np.stack([e * np.cos(k * w1 * self.t), e * np.sin(k * w1 * self.t)], 1)
+            r = base - M @ np.linalg.lstsq(M, base, rcond=None)[0]
+            if float(r @ r) < rss_h:
+                rss_h, rh = float(r @ r), j * p["damping_ratio"] * w1
+        n = max(float(_neff(trial.segments)), 3.0)
+        rss_m = max(float(trial.rss), 1e-300)
+        dbic = n * math.log(max(rss_h, 1e-300) / rss_m) - 2 * math.log(n)
+        if not dbic > AMBIGUITY_DBIC:
+            return None
+        return {"mode2_decay_rate_1_s": p["mode2_zeta"] * 2 * math.pi * p["mode2_hz"],
+                "harmonic_decay_rate_1_s": rh, "harmonic_delta_bic": dbic}
 
 def _max_corr(result, pname, exclude=("E", "frequency_hz", "damping_ratio")) -> float:
     """Largest |statistical correlation| of ``pname`` with another varied nuisance or

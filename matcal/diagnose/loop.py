@@ -148,15 +148,19 @@ def _matters(problem, current, trial, floor, ev=None, systematic: float = 0.0) -
     residual component above the noise floor: the RMS of what it removes,
     ``sqrt(rms_before^2 - rms_after^2)``, exceeds the floor (``floor``: the
     measurement's noise, estimated on the refit's residual and bounded below
-    by its resolution).
+    by its resolution) -- for a problem with ``local_explained_rms`` (a decay
+    trace) the RMS over the stretch of the measurement where the effect acts.
 
-    And in either case what it explains must exceed the measurement's
-    systematic error scale ``systematic`` (residual unit; e.g. the tracker's
-    sub-pixel edge bias in mm). The ci95 half-width is statistical: a
-    systematic trace error of RMS ``e`` shaped like the effect's own residual
-    signature (RMS ``explained``) moves the parameter by ``shift * e /
-    explained``, the same way, so a shift is resolved against that error
-    only when ``explained > e``.
+    And in either case what it explains must be resolved against the
+    measurement's systematic error scale ``systematic`` (residual unit; e.g.
+    the tracker's sub-pixel edge bias in mm). The ci95 half-width is
+    statistical: a systematic trace error of RMS ``e`` shaped like the
+    effect's own residual signature (RMS ``explained``) moves the parameter
+    by ``shift * e / explained``, the same way, so a shift is resolved
+    against an error of any shape only when ``explained > e``. A problem
+    that knows the shapes its systematic error takes (``mimicked_rms``: the
+    part of the signature those shapes can form, RMS ``m``) asks
+    ``explained^2 > e m`` instead (:mod:`matcal.diagnose.trackerror`).
     """
     before, after = problem.main_parameters(current), problem.main_parameters(trial)
     shifts = {}
@@ -166,17 +170,30 @@ def _matters(problem, current, trial, floor, ev=None, systematic: float = 0.0) -
                         "shift_over_ci95": abs(v1 - v0) / hw if hw > 0 else math.inf}
     explained = math.sqrt(max(current.rms ** 2 - trial.rms ** 2, 0.0))
     by_params = any(v["shift_over_ci95"] > 1.0 for v in shifts.values())
-    by_residual = bool(floor > 0 and explained > floor)
-    above_systematic = bool(explained > systematic)
+    # where the effect acts (a decay's second mode: its first cycles), else the whole residual
+    local = problem.local_explained_rms(current, trial) if hasattr(
+        problem, "local_explained_rms") else explained
+    by_residual = bool(floor > 0 and local > floor)
+    # only the part of the effect a systematic error of the measurement could take the
+    # shape of is held against its scale (a decay trace: the tracker's error shapes,
+    # matcal.diagnose.trackerror); without shapes, all of it
+    mimicked = explained
+    if systematic > 0 and hasattr(problem, "mimicked_rms"):
+        mimicked = min(float(problem.mimicked_rms(current, trial)), explained)
+    above_systematic = bool(explained > 0 and explained * explained > systematic * mimicked)
     sig = (ev or {}).get("signature")
     out = {"parameter_shift": shifts, "residual_drop": current.rms - trial.rms,
            "explained_rms": explained, "noise_floor": floor,
            "matters": bool((by_params or by_residual) and above_systematic
                            and (sig is None or sig["resolved"])),
            "by": [w for w, ok in (("parameters", by_params), ("residual", by_residual)) if ok]}
+    if local != explained:
+        out["local_explained_rms"] = float(local)
     if systematic > 0:
         out["systematic_error"] = float(systematic)
         out["above_systematic_error"] = above_systematic
+        if mimicked != explained:
+            out["mimicked_rms"] = float(mimicked)
     if sig is not None:
         out["signature"] = sig
     return out

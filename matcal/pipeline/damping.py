@@ -265,11 +265,12 @@ def _diagnose(an, name: str, times: dict, mode2_hz: float | None = None, progres
     """
     from ..diagnose import diagnose_decay
     from ..diagnose.best import decay_analysis
-    from .modulus import RESOLUTION_PX
+    from ..video.accuracy import RESOLUTION_PX
 
     t0 = time.perf_counter()
-    # a video's tip is found from sub-pixel edges: their systematic error (the sag's
-    # RESOLUTION_PX) is the scale below which an effect cannot be told from the tracker
+    # a video's tip is found from sub-pixel edges: their systematic error (RESOLUTION_PX)
+    # is the scale below which an effect the tracker's error shapes can mimic is not told
+    # from the tracker (matcal.video.accuracy, matcal.diagnose.trackerror)
     sys_err = RESOLUTION_PX * mm_per_px if mm_per_px and an.unit == "mm" else 0.0
     diag = diagnose_decay(an.t_s, an.signal, f0_hz=an.frequency_hz, zeta0=an.damping_ratio,
                           mode2_hz=mode2_hz, unit=an.unit, systematic=sys_err)

@@ -15,6 +15,9 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+# the tracker's systematic edge error across / along the strip, px: a property of the
+# tracker (matcal.video.accuracy), importable from here too
+from ..video.accuracy import END_PX, RESOLUTION_PX
 from .progress import say
 
 __all__ = ["ModulusResult", "calibrate_modulus", "fit_media", "clamp_face_angle", "RESOLUTION_PX",
@@ -22,12 +25,6 @@ __all__ = ["ModulusResult", "calibrate_modulus", "fit_media", "clamp_face_angle"
 
 log = logging.getLogger(__name__)
 
-#: the smallest noise floor the diagnosis believes: systematic sub-pixel edge error
-#: of compressed video (0.1 px); residual structure below it is not reported.
-RESOLUTION_PX = 0.1
-#: accuracy of the strip's ends along the strip (tip face, clamp edge), px: an order worse
-#: than its edges across the strip; weights the tangential end terms of the fit.
-END_PX = 1.0
 #: 1-sigma accuracy of the clamp face's angle against the grid, deg. Measured: the
 #: tracker's face line against the independent generator's block on 28 clean sag
 #: scenes (720p/1080p, PNG/JPEG, opaque and translucent strips) is off by 0.09 deg

@@ -4,10 +4,12 @@
 
 >>> from matcal.video import open_media, calibrate_grid, measure_strip, track_tip  # doctest: +SKIP
 """
+from .accuracy import END_PX, RESOLUTION_PX, tip_error_shapes
 from .io import Frame, MediaReader, open_media
 from .grid import CameraModel, calibrate_grid
 from .strip import StripMeasurement, measure_strip
 from .track import TipTracker, save_trace, track_tip
 
 __all__ = ["Frame", "MediaReader", "open_media", "CameraModel", "calibrate_grid",
-           "StripMeasurement", "measure_strip", "track_tip", "save_trace", "TipTracker"]
+           "StripMeasurement", "measure_strip", "track_tip", "save_trace", "TipTracker",
+           "RESOLUTION_PX", "END_PX", "tip_error_shapes"]
