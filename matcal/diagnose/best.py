@@ -101,8 +101,10 @@ def decay_analysis(an, diag):
     rest (backbone, log decrements, amplitude dependence) stays the
     measurement's. Unchanged when the diagnosis named nothing.
     """
-    if diag is None or diag.after is diag.before or diag.kind != "decay":
+    if diag is None or diag.kind != "decay":
         return an
+    if diag.after is diag.before:
+        return _cover_undetected_decay(an, diag)
     res = diag.after.result
     fd, z = res.value("frequency_hz"), res.value("damping_ratio")
     if not (np.isfinite(fd) and fd > 0 and np.isfinite(z) and 0 < z < 1):
@@ -120,13 +122,55 @@ def decay_analysis(an, diag):
     r = np.asarray(res.residual, float)
     if r.shape == np.shape(an.signal):
         fitted = np.asarray(an.signal, float) + r
-    return dataclasses.replace(
+    return _cover_undetected_decay(dataclasses.replace(
         an, period_s=1.0 / fd, frequency_hz=fd, natural_frequency_hz=fd / math.sqrt(1 - z * z),
         damping_ratio=float(z), fitted=fitted,
         residual_rms=float(np.sqrt(np.mean(r * r))) if r.size else an.residual_rms,
-        fit=dataclasses.replace(fit, params=params))
+        fit=dataclasses.replace(fit, params=params)), diag)
+
+
+def _cover_undetected_decay(an, diag):
+    """``an`` with its damping ratio's uncertainty covering the bias of the decay effect
+    the trace cannot exclude (``diag.limits["undetected"]``,
+    :func:`matcal.diagnose.limits.record_decay_limits`): an ``undetected_effect`` budget
+    term so that the ci95 half-width reaches ``zeta_bias * zeta``. Unchanged when no
+    limits were computed or the ci95 covers it already."""
+    u = (getattr(diag, "limits", None) or {}).get("undetected")
+    if not u or not (u.get("zeta_bias") or 0) > 0 or "zeta" not in an.fit.params:
+        return an
+    z = float(an.damping_ratio)
+    extra = _covering_std(an.fit.stderr("zeta"), u["zeta_bias"] * abs(z))
+    if not extra > 0:
+        return an
+    res = _with_zeta_term(an.fit, "undetected_effect", extra)
+    unit = "" if u["unit"] in ("1", "") else f" {u['unit']}"
+    res = res.with_warning(f"{u['name']} below its detection limit {u['size']:.2g}{unit} "
+                           f"cannot be seen in this decay and would bias the damping ratio by "
+                           f"up to {100 * u['zeta_bias']:.1f} %: its uncertainty covers it")
+    return dataclasses.replace(an, fit=res)
 
 
 def _widened(se: float, spread: float) -> float:
     se = float(se) if se is not None and math.isfinite(se) else 0.0
     return max(se, spread / Z95)
+
+
+def _with_zeta_term(fit, name: str, extra: float):
+    """``fit`` with a one-sigma term ``extra`` added in quadrature to the damping ratio's
+    stderr (its ci95, covariance diagonal and budget follow)."""
+    from ..fit.result import BudgetTerm
+    p = fit.params["zeta"]
+    se = math.sqrt(p.stderr ** 2 + extra ** 2)
+    params = dict(fit.params)
+    params["zeta"] = dataclasses.replace(p, stderr=se, ci95=(p.value - Z95 * se, p.value + Z95 * se))
+    cov = fit.covariance
+    if cov is not None and "zeta" in fit.names:
+        cov = np.array(cov, float)
+        i = fit.names.index("zeta")
+        cov[i, i] = se * se
+    budget = {k: dict(v) for k, v in fit.budget.items()}
+    terms = budget.setdefault("zeta", {})
+    terms[name] = BudgetTerm(name, float(extra), 0.0, "propagated", float(extra), "1")
+    budget["zeta"] = {k: dataclasses.replace(t, share=t.stderr ** 2 / (se * se))
+                      for k, t in terms.items()}
+    return dataclasses.replace(fit, params=params, covariance=cov, budget=budget)

@@ -65,11 +65,14 @@ class Limit:
 
 
 def _limit(name, unit, col, fixed, main_index, sigma, dk, target, to_unit=1.0,
-           systematic=0.0) -> Limit:
+           systematic=0.0, mimic=None) -> Limit:
     """Limits of one effect column ``col`` (n,) against the fitted columns ``fixed`` (n, m).
 
     ``systematic`` (residual unit): what the effect explains, ``a |s| / sqrt(n)``, must
-    also exceed it (the loop's rule (c) with the measurement's systematic error)."""
+    also exceed it (the loop's rule (c) with the measurement's systematic error) -- or,
+    with ``mimic(signature) -> RMS`` (the part of a signature the systematic error's own
+    shapes can form, :func:`matcal.diagnose.trackerror.mimicked_rms`), its square must
+    exceed ``systematic`` times the mimicked RMS."""
     n = col.size
     coef, *_ = np.linalg.lstsq(fixed, col, rcond=None)
     sig = col - fixed @ coef
@@ -80,7 +83,9 @@ def _limit(name, unit, col, fixed, main_index, sigma, dk, target, to_unit=1.0,
     decisive = math.sqrt(max(abs(DBIC_THRESHOLD) + dk * math.log(n), Z_MIN ** 2) / s2)
     material = min(ci95 / abs(c) if c else math.inf, math.sqrt(n / s2))
     if systematic > 0:
-        material = max(material, systematic * math.sqrt(n) / (sigma * math.sqrt(s2)))
+        rms = sigma * math.sqrt(s2 / n)                 # explained RMS per unit size
+        share = min(float(mimic(sig)) / rms, 1.0) if mimic is not None and rms > 0 else 1.0
+        material = max(material, systematic * share / rms if rms > 0 else math.inf)
     named = max(decisive, material)
     at_target = target / abs(c) if c else math.inf
     return Limit(name, unit, decisive * to_unit, material * to_unit, named * to_unit,
@@ -143,11 +148,17 @@ def decay_limits(f_hz: float, zeta: float, amplitude_mm: float, *, fps: float = 
              ("coulomb_friction", "mm/s^2", {"coulomb_mm_s2": 0.0}, "coulomb_mm_s2", 1e-3, 1),
              ("second_mode", "1", {"mode2_ratio": 0.0, "mode2_phase": 0.0, "mode2_hz": f2,
                                    "mode2_zeta": mode2_zeta}, "mode2_ratio", 1e-4, 4))
+    from .trackerror import mimicked_rms
+    clean = prob.model(base)
+
+    def mimic(sig):                  # the tracker's error shapes on this decay's own motion
+        return mimicked_rms(t, clean, fixed, sig)
+
     out = []
     for name, unit, extra, key, h, dk in cases:
         p = dict(base, **extra)
         out.append(_limit(name, unit, col(p, key, h), fixed, 4, sigma_mm, dk, ZETA_TARGET,
-                          systematic=systematic_mm))
+                          systematic=systematic_mm, mimic=mimic))
     return out
 
 
@@ -198,9 +209,17 @@ def record_decay_limits(t_s, x, diag, mode2_hz: float | None = None,
 
     At the fitted frequency, damping ratio and initial amplitude, the trace's
     sampling rate and length, and the noise the final model leaves (its floor
-    inflated to the residual's effective point count, as for the sag). The
-    limits are reported (``undetected`` is None: the damping ratio's
-    uncertainty is not widened by them).
+    inflated to the residual's effective point count, as for the sag). An
+    effect not named (nor listed ambiguous) may be present up to its ``named``
+    limit and then biases the damping ratio by up to ``bias_at_named``
+    (relative); ``undetected`` is the largest such bias, which the record's
+    damping-ratio uncertainty covers (:func:`matcal.diagnose.best.decay_analysis`).
+
+    Returns
+    -------
+    dict
+        ``{"sigma_mm", "n_eff", "n_view", "limits": {name: Limit.to_dict()},
+        "undetected": {"name", "size", "unit", "zeta_bias"} or None}``.
     """
     from .loop import _neff
     t = np.asarray(t_s, float)
@@ -213,5 +232,12 @@ def record_decay_limits(t_s, x, diag, mode2_hz: float | None = None,
     lims = decay_limits(float(p["frequency_hz"]), float(p["damping_ratio"]),
                         float(p["amplitude_mm"]), fps=fps, duration_s=float(np.ptp(t)) + 1 / fps,
                         sigma_mm=sigma, mode2_hz=mode2_hz, systematic_mm=systematic_mm)
+    found = {e.name for e in diag.effects}
+    found |= {n for a in getattr(diag, "ambiguous", ()) or () for n in a.get("names", ())}
+    left = [lim for lim in lims if lim.name not in found and math.isfinite(lim.bias_at_named)]
+    worst = max(left, key=lambda lim: lim.bias_at_named, default=None)
     return {"sigma_mm": sigma, "n_eff": n_eff, "n_view": n,
-            "limits": {lim.name: lim.to_dict() for lim in lims}, "undetected": None}
+            "limits": {lim.name: lim.to_dict() for lim in lims},
+            "undetected": None if worst is None else {
+                "name": worst.name, "size": worst.named, "unit": worst.unit,
+                "zeta_bias": worst.bias_at_named}}

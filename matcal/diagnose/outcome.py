@@ -180,11 +180,13 @@ class Diagnosis:
                          f"and tip parts of the strip still need different moduli (E {es} Pa, "
                          f"chi2 {c['chi2']:.1f}): not a consistent explanation, not named.")
         u_ = (self.limits or {}).get("undetected")
-        if u_ and u_["E_bias"] > 0:
+        main, bias = ("the damping ratio", u_.get("zeta_bias")) if u_ and "zeta_bias" in u_ \
+            else ("E", (u_ or {}).get("E_bias"))
+        if u_ and (bias or 0) > 0:
             un = "" if u_["unit"] in ("1", "") else f" {u_['unit']}"
             words.append(f"Not detectable in this measurement: {u_['name']} below "
-                         f"{u_['size']:.2g}{un} (its detection limit), which would bias E by up "
-                         f"to {100 * u_['E_bias']:.1f} %; E's uncertainty covers it.")
+                         f"{u_['size']:.2g}{un} (its detection limit), which would bias {main} by "
+                         f"up to {100 * bias:.1f} %; {main}'s uncertainty covers it.")
         if self.unexplained_structure:
             words.append("The remaining residual still has structure above the noise floor: "
                          "the model lacks something outside the vocabulary.")

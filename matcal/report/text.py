@@ -216,12 +216,14 @@ def diagnosis_sentence(diag: Mapping | None) -> str:
         text += (" " if text else "") + (
             f"Structure below the noise floor (as {b['name']}) is not named.")
     und = (diag.get("detection_limits") or {}).get("undetected")
-    if und and (und.get("E_bias") or 0) > 0:
+    main, bias = ("the damping ratio", und.get("zeta_bias")) if und and "zeta_bias" in und \
+        else ("E", (und or {}).get("E_bias"))
+    if und and (bias or 0) > 0:
         un = "" if und["unit"] in ("1", "") else f" {und['unit']}"
         text += (" " if text else "") + (
             f"What this measurement cannot see: {und['name']} below {und['size']:.2g}{un} "
-            f"(its detection limit) would go unnamed and bias E by up to "
-            f"{100 * und['E_bias']:.1f} %; E's uncertainty includes that.")
+            f"(its detection limit) would go unnamed and bias {main} by up to "
+            f"{100 * bias:.1f} %; {main}'s uncertainty includes that.")
     if diag["unexplained_structure"]:
         text += (" " if text else "") + ("Unexplained structure remains — the model does not "
                                          "explain the data; treat the parameters with caution.")
