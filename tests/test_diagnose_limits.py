@@ -132,3 +132,29 @@ def test_an_undetected_tilt_is_covered_by_the_E_uncertainty(tilt_deg, seed, nois
     rec = d.to_record()
     assert rec["detection_limits"]["undetected"]["name"] == u["name"]
     assert "detection limit" in rec["summary"]
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_decay_record_uncertainty_covers_an_undetected_drag(tmp_path, seed):
+    """A decay trace (mm) with an air drag below its detection limit (c_d = 1e-4 /mm,
+    0.05 mm noise): nothing is named, the plain damping ratio is ~2 % high -- several
+    times its statistical ci95 -- and the record's ci95 covers the truth through an
+    ``undetected_effect`` term sized by the detection limits."""
+    import pandas as pd
+    from test_diagnose_decay import ZETA, decay_trace
+
+    from matcal.pipeline import calibrate_damping
+    t, x = decay_trace(cd=1e-4, noise=0.05, dur=8.0, seed=seed)
+    p = tmp_path / "decay.csv"
+    pd.DataFrame({"t_s": t, "x_mm": x}).to_csv(p, index=False)
+    res = calibrate_damping([p], verify_cycles=0)
+    m, d = res.record["measurement"], res.record["diagnosis"]
+    assert d["effects"] == []
+    und = d["detection_limits"]["undetected"]
+    assert und["name"] == "air_drag" and und["size"] > 1e-4
+    z, se = m["damping_ratio"], m["damping_ratio_stderr"]
+    stat = res.analyses[0].fit.budget["zeta"]["statistical"].stderr
+    assert abs(z - ZETA) > 1.96 * stat                      # the statistical ci95 misses it
+    assert abs(z - ZETA) < 1.96 * se                        # the record's covers it
+    assert 1.96 * se == pytest.approx(und["zeta_bias"] * z, rel=0.05)
+    assert "undetected_effect" in res.analyses[0].fit.budget["zeta"]

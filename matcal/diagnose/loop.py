@@ -403,7 +403,9 @@ def run_loop(problem, candidates=None, *, max_effects: int = MAX_EFFECTS,
                           "explained_rms": _finite(best["matters"]["explained_rms"]),
                           "noise_floor": _finite(best["matters"]["noise_floor"]),
                           **({k: best["matters"][k] for k in ("systematic_error",
-                                                                "above_systematic_error")
+                                                                "above_systematic_error",
+                                                                "mimicked_rms",
+                                                                "local_explained_rms")
                               if k in best["matters"]}),
                           **({"signature": best["matters"]["signature"]}
                              if "signature" in best["matters"] else {})})
@@ -444,6 +446,9 @@ def run_loop(problem, candidates=None, *, max_effects: int = MAX_EFFECTS,
                            "noise_floor": _finite(m["noise_floor"]), "matters_by": m["by"]}
         if "systematic_error" in m:
             extra["passed"]["systematic_error"] = _finite(m["systematic_error"])
+        for k in ("mimicked_rms", "local_explained_rms"):
+            if k in m:
+                extra["passed"][k] = _finite(m[k])
         if "separable_by" in m:
             extra["passed"]["separable_by"] = m["separable_by"]
         if "signature" in m:
