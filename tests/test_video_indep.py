@@ -91,3 +91,59 @@ def test_rows_past_the_face_corner_are_not_face_points():
     assert _face_deg(cam, m) == pytest.approx(c.effect.value, abs=0.4)
     assert np.hypot(*(m.origin_px - np.asarray(truth["clamp_edge_px"]))) < 1.0
     assert m.s_mm[-1] == pytest.approx(spec.geometry.free_length_mm, abs=0.6)
+
+
+def _matrix_case(cid):
+    """Specimen, truth and measurement of one photo case of the independent confusion matrix."""
+    from indep import random_case
+    from indep.confusion import case_list
+    _, injected, test, seed = {c[0]: c for c in case_list(30, 0)}[cid]
+    c = random_case(np.random.default_rng(seed), None if injected == "clean" else injected, test,
+                    supported=True)
+    spec = as_specimen(c.spec)
+    img, truth = render_sag(spec, c.E, c.look, effect=c.effect, seed=c.seed)
+    return spec, truth, measure_strip(img, calibrate_grid(img), spec)
+
+
+@pytest.mark.parametrize("cid", [
+    "clean-sag-018",                                    # 720p JPEG, lines crossing at shallow angles
+    pytest.param("clean-sag-027", marks=pytest.mark.slow),   # 1080p JPEG
+    "parallax-sag-018",                                 # 720p JPEG, a major line leaves the clamp
+    pytest.param("parallax-sag-020", marks=pytest.mark.slow)])
+def test_translucent_jpeg_strip_followed_across_grid_lines(cid):
+    """White translucent Ecoflex strips in JPEG photos whose faint rims a major grid line
+    hides where it crosses at a shallow angle (and, parallax-sag-018, where a line leaves
+    the clamp face above the strip): once 'strip not found: only 2.9-9.8 mm followed'.
+    Followed clamp edge to tip, origin within 1.5 px of the truth, tip within 0.15 mm
+    and mid-line RMS within 0.05 mm of the truth, both in the image (paper mm/px).
+    Measured (benchmarks/sag_track.py): RMS 0.005-0.027 mm, tip 0.04-0.06 mm short."""
+    spec, truth, m = _matrix_case(cid)
+    assert m.look == "translucent" and not m.band
+    mmpp = truth["mm_per_px_paper"]
+    assert np.hypot(*(m.origin_px - np.asarray(truth["clamp_edge_px"]))) < 1.5
+    par = truth["effect"]["value"] if truth["effect"] else 1.0
+    assert m.s_mm[-1] == pytest.approx(par * spec.geometry.free_length_mm, rel=0.02)
+    true_px = _truth_px(truth)
+    from scipy.spatial import cKDTree
+    rms_px = np.sqrt(np.mean(cKDTree(true_px).query(m.centerline_px)[0] ** 2))
+    assert rms_px * mmpp < 0.05
+    assert np.hypot(*(m.tip_px - true_px[-1])) * mmpp < 0.15
+
+
+def _truth_px(truth, n: int = 2000):
+    """The true mid-line in observed image px, (n, 2): lab mm -> strip plane -> the
+    generator's camera (so neither matcal's camera model nor the effect enters)."""
+    import math
+
+    from indep.camera import Camera
+    cd, lay = truth["camera"], truth["layout"]
+    cam = Camera(tuple(cd["size"]), cd["f_px"], np.asarray(cd["c_px"]), np.asarray(cd["R"]),
+                 np.asarray(cd["C_mm"]), cd["k1"], cd["k2"])
+    s, xy = np.asarray(truth["s_mm"]), np.asarray(truth["centerline_mm"])
+    sg = np.linspace(s[0], s[-1], n)
+    xy = np.column_stack([np.interp(sg, s, xy[:, k]) for k in (0, 1)])
+    sign = -1.0 if lay["clamp_side"] == "right" else 1.0
+    a = -math.radians(lay["gravity_tilt_deg"])
+    R = np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])
+    uv = np.asarray(lay["clamp_edge_uv_mm"]) + (xy * [sign, 1.0]) @ R.T
+    return cam.project(np.column_stack([uv, np.full(n, lay["strip_plane_z_mm"])]))

@@ -63,6 +63,10 @@ log = logging.getLogger(__name__)
 #: h = D/5, beyond any admissible parallax of matcal.diagnose.registry); longer is
 #: not the strip (e.g. a march that ran along a grid line).
 MAX_APPARENT_LENGTH = 1.25
+#: a translucent strip followed with the major lines masked has stations over at least
+#: this share of its length: each family of major lines (pitch P) hides a strip of
+#: thickness w over at most (w + line)/P of it, ~0.25 for a 2 mm strip on 10 mm lines.
+MIN_RIM_COVER = 0.5
 
 
 @dataclass(frozen=True)
@@ -383,7 +387,8 @@ def _masked_rims(E, lines, clamp, start, t0, w_exp, step_px, free_px):
     rim: on ``E`` with the line pixels masked (:func:`_masked`) the march
     coasts across the crossing (:func:`matcal.video.march.march` with
     ``lines``) and the end rim is read off the lines. A march that ran along
-    a line (most centres on it) is not the strip.
+    a line (most centres on it), or whose stations cover less than
+    :data:`MIN_RIM_COVER` of the length it claims, is not the strip.
     """
     Em = _masked(E, lines)
     try:
@@ -393,7 +398,8 @@ def _masked_rims(E, lines, clamp, start, t0, w_exp, step_px, free_px):
     if _on_lines(lines, st) > 0.5:
         return None
     tip = _rim_tip(Em, st, w_exp, "translucent")
-    if tip is None or _reach_px(clamp, st, tip) < 0.9 * free_px:
+    reach = _reach_px(clamp, st, tip) if tip is not None else 0.0
+    if reach < 0.9 * free_px or len(st) * step_px < MIN_RIM_COVER * reach:
         return None
     return st, tip
 
