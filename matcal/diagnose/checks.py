@@ -65,7 +65,11 @@ freedom) measures the disagreement. One split point is not enough: a
 stand-in effect can make two halves agree while the middle disagrees. The
 loop applies it where the refit still leaves structure: an effect that
 leaves ``p < CONSISTENCY_P`` is not a consistent explanation and is not
-named (``diagnosis.inconsistent``; ``unexplained_structure`` true).
+named (``diagnosis.inconsistent``; ``unexplained_structure`` true). A refit
+that leaves a white residual is asked too (a stand-in effect can flatten
+the residual of a short, steeply hanging strip to the noise while its parts
+still need moduli 5 % apart), each part's variance its own residual's, and
+at least the floor's when the refit's residual lies below the noise floor.
 """
 from __future__ import annotations
 
@@ -177,7 +181,7 @@ SPLIT_PARTS = 3
 CONSISTENCY_P = 0.0027
 
 
-def split_modulus(problem, fit, parts: int = SPLIT_PARTS) -> dict | None:
+def split_modulus(problem, fit, parts: int = SPLIT_PARTS, floor: float = 0.0) -> dict | None:
     """E of consecutive parts of the centerline(s) along the arc length, and their chi^2.
 
     Parameters
@@ -187,6 +191,10 @@ def split_modulus(problem, fit, parts: int = SPLIT_PARTS) -> dict | None:
         A fit of ``problem`` (its optimum ``x``, ``names``).
     parts : int
         Number of equal arc-length parts of each frame (root first).
+    floor : float
+        Noise floor of the centerline, mm: each part's residual variance is taken
+        at least ``floor^2`` (a residual smoothed below what the measurement
+        resolves does not make the parts' moduli more precise than that).
 
     Returns
     -------
@@ -201,6 +209,7 @@ def split_modulus(problem, fit, parts: int = SPLIT_PARTS) -> dict | None:
     r, J, _ = problem.residual_jacobian(fit.x, names)
     free = [i for i, n in enumerate(names) if n == "lnE" or n.startswith("offset")]
     s = np.concatenate([m.s_mm / float(np.max(m.s_mm)) for m in problem.meas])
+    w2 = np.concatenate([np.asarray(w, float) ** 2 for w in problem.w])
     lnE, se = [], []
     for k in range(parts):
         sel = (s >= k / parts) & ((s < (k + 1) / parts) if k < parts - 1 else (s <= 1.0))
@@ -210,7 +219,7 @@ def split_modulus(problem, fit, parts: int = SPLIT_PARTS) -> dict | None:
         A, b = J[idx][:, free], -r[idx]
         step, *_ = np.linalg.lstsq(A, b, rcond=None)
         res = b - A @ step
-        s2 = float(res @ res) / (idx.size - len(free))
+        s2 = max(float(res @ res) / (idx.size - len(free)), floor ** 2 * float(np.mean(w2[idx])))
         try:
             var = s2 * float(np.linalg.inv(A.T @ A)[0, 0])
         except np.linalg.LinAlgError:

@@ -130,11 +130,12 @@ class SagDiagnosis:
         pred = r + J @ step
         return _split_like(pred, current.segments, self.problem, f), len(names)
 
-    def consistency(self, trial: Trial) -> dict | None:
-        """E of the root and tip parts of the centerline in ``trial``, and their z
+    def consistency(self, trial: Trial, floor: float = 0.0) -> dict | None:
+        """E of the root, middle and tip parts of the centerline in ``trial`` and their
+        chi^2, each part's variance at least ``floor^2`` (mm)
         (:func:`matcal.diagnose.checks.split_modulus`)."""
         from .checks import split_modulus
-        return split_modulus(self.problem, trial.state)
+        return split_modulus(self.problem, trial.state, floor=floor)
 
     def main_parameters(self, trial: Trial) -> dict:
         """``{"E": (value, ci95 half-width)}``: what an effect must move to matter.

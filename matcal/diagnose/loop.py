@@ -343,21 +343,25 @@ def _ambiguity(best, rivals, problem) -> dict:
 
 
 def _inconsistent(problem, current, best, min_floor) -> dict | None:
-    """The named refit leaves structure and an inconsistent main parameter -> why; else None.
+    """The named refit leaves an inconsistent main parameter -> why; else None.
 
     Only for problems with a ``consistency(trial)`` check (the sag: E of the
-    root, middle and tip parts, :mod:`matcal.diagnose.checks`). An effect
-    whose refit is white is not questioned; one that leaves structure must
-    also make the modulus agree along the strip (chi^2 p >= CONSISTENCY_P),
-    else it is not the explanation.
+    root, middle and tip parts, :mod:`matcal.diagnose.checks`). The refit must
+    make the modulus agree along the strip (chi^2 p >= CONSISTENCY_P), else it
+    is not the explanation. Each part's variance is its own residual's; when
+    the refit's residual lies below the noise floor, at least the floor's.
     """
     from .checks import CONSISTENCY_P
-    if not hasattr(problem, "consistency") or not _structure(best["trial"], min_floor).structured:
+    if not hasattr(problem, "consistency"):
         return None
-    c = problem.consistency(best["trial"])
+    # a white refit is asked too; when its residual lies below the noise floor (smoothed
+    # below what the measurement resolves), each part's variance is taken at the floor
+    floor = _floor(best["trial"], min_floor)
+    floor = floor if best["trial"].rms < floor else 0.0
+    c = problem.consistency(best["trial"], floor=floor)
     if c is None or not c["p"] < CONSISTENCY_P:
         return None
-    c0 = problem.consistency(current)
+    c0 = problem.consistency(current, floor=floor)
     return {"name": best["name"], "value": _finite(best["ev"]["value"]),
             "unit": best["ev"]["unit"], "delta_bic": float(best["dbic"]),
             "E_parts": c["E_parts"], "chi2": c["chi2"], "p": c["p"],
