@@ -15,7 +15,7 @@ Run from the repository root:
     python benchmarks/fsi.py bell-h [--t-end 0.2]            # the same, coarse vs medium mesh
     python benchmarks/fsi.py speed --case fin|bell [--swim] [--steps 20]  # where the time goes, per sparse solver
     python benchmarks/fsi.py speed --case bell --predictor linear       # Newton predictor: constant vs linear
-    python benchmarks/fsi.py vortex --out RUN_DIR           # vortex.csv + vortex.png of a bell run, dI/dt vs F_z
+    python benchmarks/fsi.py vortex --out RUN_DIR           # vortex_frames.csv/.png per saved frame of a bell run, dI/dt vs F_z
     python benchmarks/fsi.py piston [--resolution coarse]   # starting jet: formation number (Gharib et al. 3.6-4.5)
 
 Each prints the measured figures, the published reference and the relative
@@ -417,8 +417,8 @@ def speed(args):
             fsi.predictor = pr
             runs[pr] = _speed_run(fsi, args, f"{backends[0]}, {pr} predictor")
         os.environ.pop("MATCAL_SPARSE_SOLVER")
-        (w0, v0, u0), (w1, v1, u1) = runs["constant"], runs[args.predictor]
-        print(f"  {args.predictor} / constant predictor wall time x{w1 / w0:.2f}; largest difference of the state: "
+        (w0, v0, u0, c0), (w1, v1, u1, c1) = runs["constant"], runs[args.predictor]
+        print(f"  {args.predictor} / constant predictor wall time x{w1 / w0:.2f}, CPU x{c1 / c0:.2f}; largest difference of the state: "
               f"velocity {np.abs(v1 - v0).max() / np.abs(v0).max():.1e}, displacement "
               f"{np.abs(u1 - u0).max() / np.abs(u0).max():.1e} (relative to the largest value)")
         return
@@ -429,34 +429,40 @@ def speed(args):
         runs[be] = _speed_run(fsi, args, be)
     os.environ.pop("MATCAL_SPARSE_SOLVER")
     if len(runs) == 2:
-        (w0, v0, u0), (w1, v1, u1) = runs["superlu"], runs["pardiso"]
-        print(f"  pardiso / superlu wall time x{w1 / w0:.2f}; largest difference of the state: velocity "
+        (w0, v0, u0, c0), (w1, v1, u1, c1) = runs["superlu"], runs["pardiso"]
+        print(f"  pardiso / superlu wall time x{w1 / w0:.2f}, CPU x{c1 / c0:.2f}; largest difference of the state: velocity "
               f"{np.abs(v1 - v0).max() / np.abs(v0).max():.1e}, displacement {np.abs(u1 - u0).max() / np.abs(u0).max():.1e} "
               "(relative to the largest value)")
 
 
 def _speed_run(fsi, args, label):
-    """``args.steps`` steps of ``fsi``, the time split printed; (wall s, v, u)."""
+    """``args.steps`` steps of ``fsi``, the time split printed (wall and process CPU); (wall s, v, u, CPU s)."""
     import os
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     infos = [fsi.step() for _ in range(args.steps)]
-    wall = time.perf_counter() - t0
-    tm = fsi.timing
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    tm, tc = fsi.timing, fsi.timing["cpu"]
     its = sum(i.iterations for i in infos)
-    print(f"{args.case}{' swim' if args.swim else ''} {args.resolution}, {label}: {fsi.n_dofs} unknowns, {args.steps} steps in {wall:.1f} s "
-          f"({wall / args.steps:.2f} s/step), {its} iterations ({its / args.steps:.1f}/step), "
-          f"{tm['factorizations']} factorisations; assembly {tm['assembly']:.1f} s, factorise "
-          f"{tm['factorize']:.1f} s ({tm['factorize'] / max(tm['factorizations'], 1):.2f} s each), back-solves "
-          f"{tm['solve']:.1f} s ({1e3 * tm['solve'] / max(tm['solves'], 1):.0f} ms each), mesh extension "
-          f"{tm['mesh']:.1f} s, other {wall - tm['assembly'] - tm['factorize'] - tm['solve'] - tm['mesh']:.1f} s; "
+    phases = ("assembly", "factorize", "solve", "mesh")
+    split = ", ".join(f"{k} {tm[k]:.1f}/{tc[k]:.1f} s" for k in phases)
+    print(f"{args.case}{' swim' if args.swim else ''} {args.resolution}, {label}: {fsi.n_dofs} unknowns, "
+          f"{args.steps} steps, wall {wall:.1f} s ({wall / args.steps:.2f} s/step), process CPU {cpu:.1f} s "
+          f"({cpu / args.steps:.2f} s/step); {its} iterations ({its / args.steps:.1f}/step), "
+          f"{tm['factorizations']} factorisations, {tm['solves']} back-solves; wall/CPU: {split}, other "
+          f"{wall - sum(tm[k] for k in phases):.1f}/{cpu - sum(tc[k] for k in phases):.1f} s; "
           f"load average {os.getloadavg()[0]:.1f}", flush=True)
-    return wall, fsi.v.copy(), fsi.u.copy()
+    return wall, fsi.v.copy(), fsi.u.copy(), cpu
+
+
+#: the per-frame vortex measures of ``vortex``, beside the run's per-step vortex.csv / vortex.png
+FRAMES_CSV, FRAMES_PNG = "vortex_frames.csv", "vortex_frames.png"
 
 
 def vortex(args):
-    """Vortex measures of a finished bell run (``--out`` = its output directory): vortex.csv, vortex.png,
-    and the impulse balance dI/dt = -F_z (fluid force on the bell) compared over the frames."""
+    """Vortex measures per saved frame of a finished bell run (``--out`` = its output directory):
+    vortex_frames.csv and vortex_frames.png beside the run's own per-step vortex.csv / vortex.png, and
+    the impulse balance dI/dt = -F_z (fluid force on the bell) compared over the frames."""
     from pathlib import Path
 
     from matcal.fsi.cases.bell import BellSetup
@@ -465,9 +471,10 @@ def vortex(args):
 
     setup = BellSetup()
     run = Path(args.out)
-    rows = run_vortex(run, 0.4 * setup.geometry.radius, setup.fluid.rho, jet=-1, force=True)
+    rows = run_vortex(run, 0.4 * setup.geometry.radius, setup.fluid.rho, jet=-1, force=True,
+                      name=FRAMES_CSV)
     fc = _csv_columns(run / "forces.csv")
-    vortex_png(run / "vortex.png", rows, fc["t_s"], fc["fz_N"])
+    vortex_png(run / FRAMES_PNG, rows, fc["t_s"], fc["fz_N"])
     t = np.array([r["t_s"] for r in rows])
     I = np.array([r["impulse_z_N_s"] for r in rows])
     for r in rows:
@@ -480,7 +487,7 @@ def vortex(args):
         err = np.linalg.norm(dI + fz) / max(np.linalg.norm(fz), 1e-30)
         print(f"impulse balance over {len(t)} frames: |dI/dt + F_z| / |F_z| = {err * 100:.1f} % (L2); "
               f"F_z impulse {np.trapezoid(fz, t) * 1e3:+.3f} mN s, ring impulse change {(I[-1] - I[0]) * 1e3:+.3f} mN s")
-    print(f"wrote {run / 'vortex.csv'} and {run / 'vortex.png'}")
+    print(f"wrote {run / FRAMES_CSV} and {run / FRAMES_PNG}")
 
 
 def piston(args):

@@ -211,16 +211,19 @@ def _csv_columns(path) -> dict:
     return {c: df[c].to_numpy(float) for c in df.columns if pd.api.types.is_numeric_dtype(df[c])}
 
 
-def run_vortex(run_dir, window_m: float, rho: float, jet: int = -1, force: bool = False) -> list[dict]:
-    """``vortex.csv`` of a bell run directory (``bell.pvd`` + ``margin.csv``), rows returned.
+def run_vortex(run_dir, window_m: float, rho: float, jet: int = -1, force: bool = False,
+               name: str = "vortex.csv") -> list[dict]:
+    """Vortex measures per frame of a bell run directory (``bell.pvd`` + ``margin.csv``) written to
+    ``run_dir / name``, rows returned.
 
     The margin position of each frame is interpolated in time from
-    ``margin.csv`` (margin_r_mm, margin_z_mm).
+    ``margin.csv`` (margin_r_mm, margin_z_mm). A bell run writes its own
+    per-step ``vortex.csv``; a per-frame file beside it takes another ``name``.
 
     Raises
     ------
     InputError
-        The directory lacks ``bell.pvd`` or ``margin.csv``, or ``vortex.csv`` exists without ``force``.
+        The directory lacks ``bell.pvd`` or ``margin.csv``, or ``name`` exists without ``force``.
     """
     from pathlib import Path
 
@@ -237,5 +240,5 @@ def run_vortex(run_dir, window_m: float, rho: float, jet: int = -1, force: bool 
                                 np.interp(t, mc["t_s"], mc["margin_z_mm"])])
 
     rows = series_from_pvd(run / "bell.pvd", margin, window_m, rho, jet)
-    write_vortex_csv(run / "vortex.csv", rows, force=force)
+    write_vortex_csv(run / name, rows, force=force)
     return rows
