@@ -57,6 +57,7 @@ from skfem import Basis, ElementTriP1, ElementTriP2, ElementVector
 
 from ..errors import ConvergenceError, InputError
 from .ale import MeshMotion
+from .fluidasm import FluidAssembler
 from .linsolve import factorize, resolve_backend
 from .solidregion import SolidProperties, SolidRegion, StepInfo, solid_region
 from .fluid import (FluidProperties, Interpolator, jacobian_forms, point_fields, radial_dofs, residual_forms,
@@ -65,6 +66,11 @@ from .fluid import (FluidProperties, Interpolator, jacobian_forms, point_fields,
 __all__ = ["SolidProperties", "StepInfo", "MonolithicFSI", "SolidRegion"]
 
 log = logging.getLogger(__name__)
+
+
+def _clock() -> tuple:
+    """(wall s, process CPU s) now, for :attr:`MonolithicFSI.timing`."""
+    return time.perf_counter(), time.process_time()
 
 
 @dataclass
@@ -128,6 +134,10 @@ class MonolithicFSI:
         None: ``MATCAL_SPARSE_SOLVER`` or ``"auto"`` (MKL PARDISO when
         ``pypardiso`` is installed, else SuperLU). The mesh extension, factorised
         once, keeps SuperLU (:class:`matcal.fsi.ale.MeshMotion`).
+    assembly : {"cached", "forms"}
+        Fluid residual and Newton blocks from the mesh's cached quadrature data
+        (:class:`matcal.fsi.fluidasm.FluidAssembler`, default) or by scikit-fem from
+        the forms of :mod:`matcal.fsi.fluid` (the definition; equal to round-off).
 
     Attributes
     ----------
@@ -160,6 +170,7 @@ class MonolithicFSI:
     mixed: bool = False
     body: object = None
     solver: str | None = None
+    assembly: str = "cached"
     t: float = 0.0
     _lu: object = field(default=None, repr=False)
 
@@ -173,12 +184,15 @@ class MonolithicFSI:
         self.bpf = Basis(mesh, ElementTriP1(), elements=fe, quadrature=self.bvf.quadrature)
         self.nv, self.np_ = self.bv.N, self.bpf.N
         self._ip = Interpolator(self.bvf)
+        if self.assembly not in ("cached", "forms"):
+            raise InputError(f"fluid assembly must be 'cached' or 'forms', got {self.assembly!r}")
+        self._fa = FluidAssembler(self.bvf, self.bpf, self._ip) if self.assembly == "cached" else None
         self.symmetry = tuple(self.symmetry)
         self.solver = resolve_backend(self.solver)
         if self.predictor not in ("constant", "linear"):
             raise InputError(f"Newton predictor must be 'constant' or 'linear', got {self.predictor!r}")
         self.timing = dict(assembly=0.0, factorize=0.0, solve=0.0, mesh=0.0, residuals=0, factorizations=0,
-                           solves=0)
+                           solves=0, cpu=dict(assembly=0.0, factorize=0.0, solve=0.0, mesh=0.0))
         if self.axisymmetric and mesh.p[0].min() < -1e-9 * float(np.ptp(mesh.p[0])):
             raise InputError(f"axisymmetric mesh has nodes at r = x < 0 (smallest x {mesh.p[0].min():.3g} m)")
         points = getattr(self.tmesh, "points", None) or {}
@@ -306,6 +320,12 @@ class MonolithicFSI:
         v[self.symmetry_dofs] = 0.0
         u[self.symmetry_dofs] = 0.0
 
+    def _tick(self, phase: str, t0) -> None:
+        """Add the wall and process CPU time since ``t0 = _clock()`` to ``timing[phase]``."""
+        w, c = _clock()
+        self.timing[phase] += w - t0[0]
+        self.timing["cpu"][phase] += c - t0[1]
+
     # ------------------------------------------------------------ residuals
     def _kinematics(self, v, t_new, U=None):
         th, dt = self.theta, self.dt
@@ -319,11 +339,11 @@ class MonolithicFSI:
         if self._ib is not None:
             u[self._frame] += self._body_z(self.body_state.U if U is None else U) - self._frame_origin
             u[self._frame_solid] += self._frame_origin
-        t0 = time.perf_counter()
+        t0 = _clock()
         try:
             um, jmin = self.mesh_motion.update(u, t_new)
         finally:
-            self.timing["mesh"] += time.perf_counter() - t0
+            self._tick("mesh", t0)
         uth = self.u + th * (um - self.u)
         return vth, um, uth, jmin
 
@@ -362,13 +382,12 @@ class MonolithicFSI:
             kw = {k: a for k, a in fl.items() if isinstance(a, np.ndarray) and a.ndim >= 2}
             r += reg.mass @ ((v - self.vo) / dt) + E * reg.forms.residual_u.assemble(reg.basis, **kw)
             r -= reg.gravity_load
-            Kmat = None
-            if reg.beta or jac:
-                Kmat = reg.forms.material_uu.assemble(reg.basis, **kw)
+            Kmat = reg.forms.material_uu.assemble(reg.basis, **kw) if jac else None
             if reg.alpha:
                 r += reg.alpha * (reg.mass @ va)
-            if reg.beta:
-                r += reg.beta * E * (Kmat @ vth)
+            if reg.beta:  # K_mat v_th: the matrix's action when the matrix itself is not needed
+                r += reg.beta * E * (Kmat @ vth if jac else
+                                     reg.forms.material_action.assemble(reg.basis, du=reg.basis.interpolate(vth), **kw))
             if jac:
                 Kt = reg.forms.tangent_uu.assemble(reg.basis, **kw)
                 Ak = reg.mass / dt + (th * th * dt * E) * Kt + th * (reg.alpha * reg.mass + reg.beta * E * Kmat)
@@ -376,7 +395,28 @@ class MonolithicFSI:
         return r, A
 
     def _fluid_fields(self, v, vth, um):
-        return point_fields(self.bvf, um, (um - self.u) / self.dt, v, self.vo, vth, self._ip, self.axisymmetric)
+        c = getattr(self, "_vo_fields", None)  # value and gradient of vo, kept while vo is unchanged
+        if c is None or not np.array_equal(c[0], self.vo):
+            c = self._vo_fields = (self.vo.copy(), self._ip.value(self.vo), self._ip.gradient(self.vo))
+        return point_fields(self.bvf, um, (um - self.u) / self.dt, v, self.vo, vth, self._ip, self.axisymmetric,
+                            old=(self.theta, c[1], c[2]))
+
+    def _fluid_terms(self, p, fw, jac: bool):
+        """Fluid momentum (nv,) and continuity (np,) residuals; with ``jac`` also the blocks A, B."""
+        fa, args = self._fa, (self.fluid, self.dt, self.theta, self.axisymmetric)
+        A = B = None
+        if fa is not None:
+            rf, rp = fa.residual(self.fluid, self.dt, fw, fa.pressure(p), self.axisymmetric)
+            if jac:
+                A, B = fa.jacobian(self.fluid, self.dt, self.theta, fw, self.axisymmetric)
+            return rf, rp, A, B
+        r_v, r_p = residual_forms(*args)
+        rf = r_v.assemble(self.bvf, p=np.asarray(self.bpf.interpolate(p)), **fw)
+        rp = r_p.assemble(self.bpf, **fw)
+        if jac:
+            a_vv, b_pv = jacobian_forms(*args)
+            A, B = a_vv.assemble(self.bvf, **fw), b_pv.assemble(self.bpf, self.bvf, **fw)
+        return rf, rp, A, B
 
     def residual(self, v, p, t_new, jac=False, ps=None, U=None):
         """Residual (and optionally the Newton matrix) at the iterate (v, p[, ps][, U]).
@@ -387,18 +427,12 @@ class MonolithicFSI:
         carried dofs' velocities already) and R, K get its row last.
         """
         vth, um, uth, jmin = self._kinematics(v, t_new, U)
-        t0 = time.perf_counter()
+        t0 = _clock()
         fw = self._fluid_fields(v, vth, um)
-        r_v, r_p = residual_forms(self.fluid, self.dt, self.theta, self.axisymmetric)
-        rf = r_v.assemble(self.bvf, p=np.asarray(self.bpf.interpolate(p)), **fw)
-        rp = r_p.assemble(self.bpf, **fw)
+        rf, rp, A, B = self._fluid_terms(p, fw, jac)
         R = np.concatenate([rf, rp])
         self._rf = rf
         K = None
-        if jac:
-            a_vv, b_pv = jacobian_forms(self.fluid, self.dt, self.theta, self.axisymmetric)
-            A = a_vv.assemble(self.bvf, **fw)
-            B = b_pv.assemble(self.bpf, self.bvf, **fw)
         Ms = None
         if self.pblocks:
             rs, rps, Ms = self._mixed_terms(v, vth, uth, self.ps if ps is None else ps, jac)
@@ -426,7 +460,7 @@ class MonolithicFSI:
             U = self.body_state.U if U is None else U
             R, K = augment(R, K, self.nv, self._cdofs, self.body.mass_kg / s, self.body.force_N / s,
                            U, self.body_state.U, self.dt)
-        self.timing["assembly"] += time.perf_counter() - t0
+        self._tick("assembly", t0)
         self.timing["residuals"] += 1
         return R, K, um, jmin
 
@@ -461,19 +495,19 @@ class MonolithicFSI:
         fr = self.free
         if self.shape_derivative:
             fr = np.concatenate([fr, self.nv + self.np_ + self.nps + np.arange(len(self.mesh_motion.interior))])
-        t0 = time.perf_counter()
+        t0 = _clock()
         self._lu = factorize(K[fr][:, fr], self.solver)
-        self.timing["factorize"] += time.perf_counter() - t0
+        self._tick("factorize", t0)
         self.timing["factorizations"] += 1
 
     def _solve(self, rhs):
         """Newton increment of the free (v, p) dofs for the residual ``-rhs`` restricted to them."""
-        t0 = time.perf_counter()
+        t0 = _clock()
         n = len(rhs)
         if self.shape_derivative:
             rhs = np.concatenate([rhs, np.zeros(len(self.mesh_motion.interior))])
         x = self._lu.solve(rhs)[:n]
-        self.timing["solve"] += time.perf_counter() - t0
+        self._tick("solve", t0)
         self.timing["solves"] += 1
         return x
 

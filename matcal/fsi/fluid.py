@@ -165,7 +165,7 @@ class Interpolator:
 
 
 def point_fields(basis_v, um, wm, v, vo, vth, interp: "Interpolator | None" = None,
-                 axisymmetric: bool = False) -> dict:
+                 axisymmetric: bool = False, old: tuple | None = None) -> dict:
     """Quadrature-point fields of one fluid state, computed once per assembly.
 
     Parameters
@@ -179,6 +179,11 @@ def point_fields(basis_v, um, wm, v, vo, vth, interp: "Interpolator | None" = No
     axisymmetric : bool
         Also return the current radius ``r`` (nel, nq), m, ``Jr = J r`` and the
         hoop rate ``hvth = vth_r / r`` (1/s); ``divv`` then includes ``v_r / r``.
+    old : (theta, (2, nel, nq), (2, 2, nel, nq)) or None
+        The value and reference gradient of ``vo`` (``interp.value(vo)``,
+        ``interp.gradient(vo)``) kept over a time step, with ``vth = theta v +
+        (1 - theta) vo``: grad vth is then combined from those of v and vo
+        (two interpolations less per call; equal to round-off).
 
     Returns
     -------
@@ -188,8 +193,14 @@ def point_fields(basis_v, um, wm, v, vo, vth, interp: "Interpolator | None" = No
     """
     ip = Interpolator(basis_v) if interp is None else interp
     Finv, J = ale_geometry(ip.gradient(um))
-    out = dict(Finv=Finv, J=J, c=ip.value(vth - wm), gvth=_mm(ip.gradient(vth), Finv),
-               v=ip.value(v), vo=ip.value(vo), divv=_tr(_mm(ip.gradient(v), Finv)))
+    gv = ip.gradient(v)
+    if old is None:
+        gvth, val_vo = ip.gradient(vth), ip.value(vo)
+    else:
+        th, val_vo, gvo = old
+        gvth = th * gv + (1.0 - th) * gvo
+    out = dict(Finv=Finv, J=J, c=ip.value(vth - wm), gvth=_mm(gvth, Finv),
+               v=ip.value(v), vo=val_vo, divv=_tr(_mm(gv, Finv)))
     if axisymmetric:
         r = ip.x[0] + (ip.val[0] @ um).reshape(ip.shape)
         out["r"], out["Jr"] = r, J * r

@@ -406,7 +406,7 @@ def remesh(fsi, sizes: RemeshSizes, fluid_name: str = "fluid", points: dict | No
     shift[nd] = total_displacement(fsi)[od]
     kw = {k: getattr(fsi, k) for k in ("dt", "theta", "pin_pressure", "chi", "guard", "rtol", "maxiter", "vscale",
                                        "anderson", "max_halvings", "refactor_after", "axisymmetric", "symmetry",
-                                       "shape_derivative", "solver", "predictor", "t")}
+                                       "shape_derivative", "solver", "predictor", "assembly", "t")}
     body = getattr(fsi, "body", None)
     if body is not None:  # the free frame carries on from its state; the new mesh sits at its Z
         from dataclasses import replace as _replace

@@ -130,17 +130,19 @@ def mixed_region_terms(reg, blk: PressureBlock, v, vo, vth, uth, ps, dt: float, 
     if reg.alpha:
         r_v += reg.alpha * (reg.mass @ vth)
     damped = blk.rate_offset >= 0
-    Kup = Kpp = Kuu = None
-    if damped or jac:
-        Kup = _restrict(blk, f.coupling_up.assemble(blk.basis, reg.basis, **kw))          # (nv, m)
-        Kpp = f.pressure_pp.assemble(blk.basis, **kw).tocsc()[blk.vertices][:, blk.vertices]
-    if damped:
-        qd = ps[blk.rate_offset: blk.rate_offset + m]
-        Kuu = f.material_uu.assemble(reg.basis, **kw)
-        r_v += reg.beta * E * (Kuu @ vth + Kup @ qd)
-        r_p[blk.rate_offset: blk.rate_offset + m] = reg.beta * E * (Kup.T @ vth + Kpp @ qd)
+    if damped:  # beta E (K_uu v_th + K_up q_d) and beta E (K_pu v_th + K_pp q_d), as the matrices' actions
+        q_vert = np.zeros(blk.basis.N)
+        q_vert[blk.vertices] = ps[blk.rate_offset: blk.rate_offset + m]
+        qd, du = np.asarray(blk.basis.interpolate(q_vert)), reg.basis.interpolate(vth)
+        r_v += reg.beta * E * (f.material_action.assemble(reg.basis, du=du, **kw)
+                               + f.coupling_action_u.assemble(reg.basis, q=qd, **kw))
+        r_q = f.coupling_action_p.assemble(blk.basis, du=du, **kw) + f.pressure_action.assemble(blk.basis, q=qd, **kw)
+        r_p[blk.rate_offset: blk.rate_offset + m] = reg.beta * E * r_q[blk.vertices]
     if not jac:
         return r_v, r_p, None
+    Kup = _restrict(blk, f.coupling_up.assemble(blk.basis, reg.basis, **kw))          # (nv, m)
+    Kpp = f.pressure_pp.assemble(blk.basis, **kw).tocsc()[blk.vertices][:, blk.vertices]
+    Kuu = f.material_uu.assemble(reg.basis, **kw) if damped else None
     Kt = f.tangent_uu.assemble(reg.basis, **kw)
     th = theta
     A_vv = reg.mass / dt + (th * th * dt * E) * Kt + (th * reg.alpha) * reg.mass

@@ -124,7 +124,12 @@ def make_forms(law, axisymmetric: bool, mixed: bool) -> SimpleNamespace:
     -------
     SimpleNamespace with ``residual_u``, ``residual_p`` (LinearForm),
     ``tangent_uu`` (material + geometric, one pass), ``material_uu``,
-    ``geometric_uu``, ``coupling_up``, ``pressure_pp`` (BilinearForm).
+    ``geometric_uu``, ``coupling_up``, ``pressure_pp`` (BilinearForm), and
+    the actions of three of them on a given field as LinearForms (the
+    matrix-vector products without the matrix): ``material_action``
+    (``K_mat du``, field ``du``), ``coupling_action_u`` (``K_up q``, field
+    ``q``), ``coupling_action_p`` (``K_up^T du``) and ``pressure_action``
+    (``K_pp q``).
     """
     lam = law.lam
     if mixed and not lam > 0:
@@ -184,10 +189,29 @@ def make_forms(law, axisymmetric: bool, mixed: bool) -> SimpleNamespace:
     def pressure_pp(q, r, w):
         return -q * r / lam * weight(w.x, axisymmetric)
 
+    # actions of the matrices on a given field (one call per test function instead of one per pair)
+    @LinearForm
+    def material_action(v, w):
+        return ddot(grad_v(v, w), memo("mat", w["du"], w, dP_mat))
+
+    @LinearForm
+    def coupling_action_u(v, w):
+        return np.asarray(w["q"]) * ddot(grad_v(v, w), np.asarray(w["FG"]))
+
+    @LinearForm
+    def coupling_action_p(q, w):
+        return q * memo("cpl", w["du"], w, lambda du, w: ddot(grad_of(du, w), np.asarray(w["FG"])))
+
+    @LinearForm
+    def pressure_action(r, w):
+        return -np.asarray(w["q"]) * r / lam * weight(w.x, axisymmetric)
+
     return SimpleNamespace(residual_u=residual_u, residual_p=residual_p,
                            tangent_uu=tangent_uu, material_uu=material_uu,
                            geometric_uu=geometric_uu, coupling_up=coupling_up,
-                           pressure_pp=pressure_pp)
+                           pressure_pp=pressure_pp, material_action=material_action,
+                           coupling_action_u=coupling_action_u, coupling_action_p=coupling_action_p,
+                           pressure_action=pressure_action)
 
 
 def mass_form(rho: float, axisymmetric: bool) -> BilinearForm:
