@@ -15,6 +15,7 @@ Run from the repository root:
     python benchmarks/fsi.py bell-h [--t-end 0.2]            # the same, coarse vs medium mesh
     python benchmarks/fsi.py speed --case fin|bell [--swim] [--steps 20]  # where the time goes, per sparse solver
     python benchmarks/fsi.py speed --case bell --predictor linear       # Newton predictor: constant vs linear
+    python benchmarks/fsi.py speed --case fin|bell [--swim] --against REV  # the package at git REV vs this checkout
     python benchmarks/fsi.py vortex --out RUN_DIR           # vortex_frames.csv/.png per saved frame of a bell run, dI/dt vs F_z
     python benchmarks/fsi.py piston [--resolution coarse]   # starting jet: formation number (Gharib et al. 3.6-4.5)
 
@@ -405,8 +406,13 @@ def speed(args):
     factorisation, back-solves and mesh extension, Newton iterations, and the largest state difference."""
     import os
 
+    if args.against:
+        return speed_against(args)
     from matcal.fsi.linsolve import pardiso_available
 
+    if args.save:  # one run with the default backend, its state saved (speed --against)
+        return _speed_run(_speed_build(args.case, args.resolution, args.swim), args,
+                          os.environ.get("MATCAL_SPARSE_SOLVER", "default solver"))
     backends = ["superlu"] + (["pardiso"] if pardiso_available() else [])
     if args.predictor != "constant":  # one backend, the Newton predictors compared instead
         backends = backends[-1:]
@@ -435,23 +441,74 @@ def speed(args):
               "(relative to the largest value)")
 
 
+def speed_against(args):
+    """The same ``--steps`` steps with the package at git revision ``--against`` and with this checkout's,
+    each in its own process started by this one (one after the other, the same load), and their ratios:
+    process CPU and wall time, per phase where both report it, iterations, factorisations, and the largest
+    difference of the final states."""
+    import json
+    import os
+    import subprocess
+    import tempfile
+    from pathlib import Path
+
+    repo = Path(__file__).resolve().parents[1]
+    out = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        old = Path(tmp) / "old"
+        old.mkdir()
+        arch = subprocess.run(["git", "-C", str(repo), "archive", args.against, "matcal", "data", "calibrations"],
+                              check=True, capture_output=True).stdout
+        subprocess.run(["tar", "-x", "-C", str(old)], input=arch, check=True)
+        for label, root in ((args.against, old), ("this checkout", repo)):
+            state = Path(tmp) / f"{'old' if root == old else 'new'}.npz"
+            cmd = [sys.executable, str(Path(__file__).resolve()), "speed", "--case", args.case, "--steps",
+                   str(args.steps), "--resolution", args.resolution, "--save", str(state)] + (["--swim"] if args.swim else [])
+            env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(root)] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep)
+                                                                           if p and Path(p).resolve() != repo]))
+            print(f"-- {label} ({root}):", flush=True)
+            subprocess.run(cmd, env=env, cwd=repo, check=True)
+            with np.load(state) as z:
+                out[label] = {k: z[k] for k in z.files}
+    a, b = out[args.against], out["this checkout"]
+    ta, tb = json.loads(str(a["timing"])), json.loads(str(b["timing"]))
+    print(f"this checkout / {args.against}, {args.case}{' swim' if args.swim else ''} {args.resolution}, {args.steps} steps: "
+          f"process CPU x{b['cpu'] / a['cpu']:.2f} ({a['cpu']:.1f} -> {b['cpu']:.1f} s), wall x{b['wall'] / a['wall']:.2f}; "
+          f"iterations {int(a['iterations'])} -> {int(b['iterations'])}, factorisations {ta['factorizations']} -> "
+          f"{tb['factorizations']}")
+    ca, cb = ta.get("cpu"), tb.get("cpu")
+    for k in ("assembly", "factorize", "solve", "mesh"):
+        cpu = f", CPU {ca[k]:.1f} -> {cb[k]:.1f} s (x{cb[k] / max(ca[k], 1e-9):.2f})" if ca and cb else ""
+        print(f"  {k:9s}: wall {ta[k]:.1f} -> {tb[k]:.1f} s (x{tb[k] / max(ta[k], 1e-9):.2f}){cpu}")
+    for k in ("v", "u", "p"):
+        print(f"  largest difference of {k}: {np.abs(b[k] - a[k]).max() / np.abs(a[k]).max():.1e} of its largest value")
+
+
 def _speed_run(fsi, args, label):
-    """``args.steps`` steps of ``fsi``, the time split printed (wall and process CPU); (wall s, v, u, CPU s)."""
+    """``args.steps`` steps of ``fsi``, the time split printed (wall, and process CPU where the solver
+    reports it); (wall s, v, u, CPU s). ``args.save``: the state and figures to that .npz as well."""
+    import json
     import os
 
     t0, c0 = time.perf_counter(), time.process_time()
     infos = [fsi.step() for _ in range(args.steps)]
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-    tm, tc = fsi.timing, fsi.timing["cpu"]
+    tm = fsi.timing
+    tc = tm.get("cpu")
     its = sum(i.iterations for i in infos)
     phases = ("assembly", "factorize", "solve", "mesh")
-    split = ", ".join(f"{k} {tm[k]:.1f}/{tc[k]:.1f} s" for k in phases)
+    if tc:
+        split = "wall/CPU: " + ", ".join(f"{k} {tm[k]:.1f}/{tc[k]:.1f} s" for k in phases) + \
+            f", other {wall - sum(tm[k] for k in phases):.1f}/{cpu - sum(tc[k] for k in phases):.1f} s"
+    else:
+        split = "wall: " + ", ".join(f"{k} {tm[k]:.1f} s" for k in phases) + f", other {wall - sum(tm[k] for k in phases):.1f} s"
     print(f"{args.case}{' swim' if args.swim else ''} {args.resolution}, {label}: {fsi.n_dofs} unknowns, "
           f"{args.steps} steps, wall {wall:.1f} s ({wall / args.steps:.2f} s/step), process CPU {cpu:.1f} s "
           f"({cpu / args.steps:.2f} s/step); {its} iterations ({its / args.steps:.1f}/step), "
-          f"{tm['factorizations']} factorisations, {tm['solves']} back-solves; wall/CPU: {split}, other "
-          f"{wall - sum(tm[k] for k in phases):.1f}/{cpu - sum(tc[k] for k in phases):.1f} s; "
+          f"{tm['factorizations']} factorisations, {tm['solves']} back-solves; {split}; "
           f"load average {os.getloadavg()[0]:.1f}", flush=True)
+    if getattr(args, "save", None):
+        np.savez(args.save, v=fsi.v, u=fsi.u, p=fsi.p, wall=wall, cpu=cpu, iterations=its, timing=json.dumps(tm))
     return wall, fsi.v.copy(), fsi.u.copy(), cpu
 
 
@@ -567,6 +624,9 @@ def main(argv=None):
     p.add_argument("--swim", action="store_true", help="speed --case bell: the free-swimming bell")
     p.add_argument("--predictor", choices=["constant", "linear"], default="constant",
                    help="speed: linear = compare the Newton predictors (constant vs linear) on one backend")
+    p.add_argument("--against", default=None, metavar="REV",
+                   help="speed: the same steps with the package at git revision REV, then this checkout's; ratios")
+    p.add_argument("--save", default=None, help=argparse.SUPPRESS)  # speed: state + figures to this .npz
     p.add_argument("--re", action="store_true", help="axi: sphere drag at Re = 20, 50, 100 instead")
     p.add_argument("--shape", action="store_true", help="axi: Newton with/without the shape derivative instead")
     p.add_argument("--side", type=float, default=15.0, help="axi --re: side-wall radius in diameters")

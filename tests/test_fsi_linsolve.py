@@ -32,6 +32,27 @@ def test_factorisation_solves_saddle_point_system(backend):
     np.testing.assert_allclose(lu.solve(K @ (2 * x)), 2 * x, rtol=0, atol=1e-9 * np.abs(x).max())  # reused
 
 
+@needs_pardiso
+@pytest.mark.parametrize("threads", ["1", "2"])
+def test_pardiso_thread_count_from_the_environment(monkeypatch, threads):
+    """MATCAL_PARDISO_THREADS sets MKL's thread count at the first factorisation; the solution is the same."""
+    K = _saddle()
+    x = np.random.default_rng(2).standard_normal(K.shape[0])
+    monkeypatch.setattr(linsolve, "_MKL_THREADS_SET", False)
+    monkeypatch.setenv("MATCAL_PARDISO_THREADS", threads)
+    lu = linsolve.factorize(K, "pardiso")
+    assert lu._ps.libmkl.MKL_Get_Max_Threads() == int(threads)
+    np.testing.assert_allclose(lu.solve(K @ x), x, rtol=0, atol=1e-9 * np.abs(x).max())
+    monkeypatch.setattr(linsolve, "_MKL_THREADS_SET", False)
+    monkeypatch.setenv("MATCAL_PARDISO_THREADS", "0")
+    with pytest.raises(InputError, match="MATCAL_PARDISO_THREADS"):
+        linsolve.factorize(K, "pardiso")
+    monkeypatch.setattr(linsolve, "_MKL_THREADS_SET", False)
+    monkeypatch.delenv("MATCAL_PARDISO_THREADS")
+    linsolve.factorize(K, "pardiso")
+    assert lu._ps.libmkl.MKL_Get_Max_Threads() == 1  # the default
+
+
 def test_backend_names_and_environment(monkeypatch):
     monkeypatch.setenv("MATCAL_SPARSE_SOLVER", "superlu")
     assert linsolve.resolve_backend() == "superlu"

@@ -11,6 +11,14 @@ Two backends give the same solutions to round-off:
 library loads, SuperLU otherwise. The environment variable
 ``MATCAL_SPARSE_SOLVER`` (``auto``, ``superlu`` or ``pardiso``) overrides the
 default of every solver built without an explicit backend.
+
+PARDISO runs on one thread unless ``MATCAL_PARDISO_THREADS`` says otherwise
+(read once, when the first PARDISO factorisation is made). With gmsh's GNU
+OpenMP runtime in the same process, MKL's waiting threads spin: a back-solve
+of the coarse swimming bell took 76-92 ms of process CPU on two threads
+against 20 ms on one, the factorisation 0.7 s against 0.5 s (docs/fsi.md,
+Speed); one thread also makes the results independent of the machine's
+core count.
 """
 from __future__ import annotations
 
@@ -25,6 +33,21 @@ __all__ = ["BACKENDS", "Factorized", "factorize", "pardiso_available", "resolve_
 
 BACKENDS = ("auto", "superlu", "pardiso")
 _PARDISO = None  # cached (ok: bool); set by pardiso_available()
+_MKL_THREADS_SET = False
+
+
+def _mkl_threads(libmkl) -> None:
+    """Set MKL's thread count once per process (``MATCAL_PARDISO_THREADS``, default 1)."""
+    global _MKL_THREADS_SET
+    if _MKL_THREADS_SET:
+        return
+    import ctypes
+
+    raw = os.environ.get("MATCAL_PARDISO_THREADS", "1").strip()
+    if not raw.isdigit() or int(raw) < 1:
+        raise InputError(f"MATCAL_PARDISO_THREADS must be a positive integer, got {raw!r}")
+    libmkl.MKL_Set_Num_Threads(ctypes.c_int(int(raw)))
+    _MKL_THREADS_SET = True
 
 
 def pardiso_available() -> bool:
@@ -83,6 +106,7 @@ class Factorized:
             self._A = sp.csr_matrix(A, dtype=np.float64)
             self._A.sort_indices()
             self._ps = pypardiso.PyPardisoSolver(mtype=11)  # real non-symmetric
+            _mkl_threads(self._ps.libmkl)
             self._ps.set_iparm(8, 0)  # refine only after perturbed pivots (Newton corrects the rest)
             self._ps.factorize(self._A)
         else:
