@@ -158,3 +158,19 @@ def test_decay_record_uncertainty_covers_an_undetected_drag(tmp_path, seed):
     assert abs(z - ZETA) < 1.96 * se                        # the record's covers it
     assert 1.96 * se == pytest.approx(und["zeta_bias"] * z, rel=0.05)
     assert "undetected_effect" in res.analyses[0].fit.budget["zeta"]
+
+
+def test_a_measured_clamp_face_lowers_the_tilt_limit():
+    """With the block's face angle measured (0.15 deg at 0.012 mm points), a tilt of a
+    35 mm soft strip is named from about a third of the size the shape alone needs,
+    and what it can leave unnamed in E falls with it; the other effects are unchanged."""
+    spec = make_specimen("sag", material={"name": "Ecoflex 30", "density_kg_m3": 1070.0},
+                         geometry={"length_mm": 16.7 + 35.0})
+    kw = dict(sigma_mm=0.012, end_weight=0.1)
+    plain = {lim.name: lim for lim in sag_limits(spec, 7.0e4, **kw)}
+    face = {lim.name: lim for lim in sag_limits(spec, 7.0e4, face_weight_mm=0.012 / math.radians(0.15),
+                                                **kw)}
+    assert face["gravity_tilt"].named < 0.5 * plain["gravity_tilt"].named
+    assert face["gravity_tilt"].bias_at_named < 0.5 * plain["gravity_tilt"].bias_at_named
+    for name in ("parallax", "clamp_rotation", "initial_curvature"):
+        assert face[name].named == pytest.approx(plain[name].named, rel=0.02)

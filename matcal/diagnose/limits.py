@@ -93,19 +93,21 @@ def _limit(name, unit, col, fixed, main_index, sigma, dk, target, to_unit=1.0,
 
 
 def sag_limits(spec, E: float, *, sigma_mm: float = 0.05, points_per_mm: float = 2.0,
-               end_weight: float = 0.1, systematic_mm: float = 0.0) -> list:
+               end_weight: float = 0.1, systematic_mm: float = 0.0,
+               face_weight_mm: float = 0.0) -> list:
     """Detection limits of the sag effects for one photo of ``spec`` at modulus ``E`` (Pa).
 
     Sizes in the record's units: parallax as ``k - 1`` (1), clamp rotation and
     gravity tilt in deg, initial curvature in 1/mm. Columns from the sag fit's
-    own Jacobian (rod model, :func:`matcal.fit.identify._view`).
+    own Jacobian (rod model, :func:`matcal.fit.identify._view`), with the clamp
+    face's angle term when ``face_weight_mm`` > 0 (its weight in the fit, mm/rad).
     """
     from ..fit.identify import SAG_EFFECTS_COMPARED, _view
     from .registry import REGISTRY
     L = spec.geometry.free_length_mm
     if spec.setup.test != "sag":
         spec = spec.replace(setup={"test": "sag", "clamp_side": "left"})
-    cols, _ = _view(spec, E, L, points_per_mm, end_weight)
+    cols, _ = _view(spec, E, L, points_per_mm, end_weight, face_weight_mm)
     fixed = np.column_stack([cols["lnE"], cols["offset_x_mm"], cols["offset_y_mm"]])
     out = []
     for name in SAG_EFFECTS_COMPARED:
@@ -163,7 +165,7 @@ def decay_limits(f_hz: float, zeta: float, amplitude_mm: float, *, fps: float = 
 
 
 def record_sag_limits(spec, E: float, diag, *, points_per_view: int, end_weight: float,
-                      systematic_mm: float = 0.0) -> dict:
+                      systematic_mm: float = 0.0, face_weight_mm: float = 0.0) -> dict:
     """The sag record's detection limits and the E bias an undetected effect may leave.
 
     The limits of :func:`sag_limits` for this photo: the noise the diagnosis
@@ -191,7 +193,7 @@ def record_sag_limits(spec, E: float, diag, *, points_per_view: int, end_weight:
     n_view = max(int(points_per_view), 12)
     sigma = floor * math.sqrt(max(n_view / n_eff, 1.0))
     lims = sag_limits(spec, E, sigma_mm=sigma, points_per_mm=n_view / L, end_weight=end_weight,
-                      systematic_mm=systematic_mm)
+                      systematic_mm=systematic_mm, face_weight_mm=face_weight_mm)
     found = {e.name for e in diag.effects}
     found |= {n for a in getattr(diag, "ambiguous", ()) or () for n in a.get("names", ())}
     left = [lim for lim in lims if lim.name not in found and math.isfinite(lim.bias_at_named)]

@@ -122,8 +122,11 @@ class LookAlikes:
                                  "remedy": remedy(a, b)} for a, b, c, s in self.pairs()]}
 
 
-def _view(spec, E, L, ppm, end_weight):
-    """(Jacobian columns by name, root moment) of one overhang's sag fit at the null effects."""
+def _view(spec, E, L, ppm, end_weight, face_weight_mm=0.0):
+    """(Jacobian columns by name, root moment) of one overhang's sag fit at the null effects.
+
+    ``face_weight_mm`` > 0: the clamp face's angle is measured too (its weight in the
+    fit, mm/rad, :class:`matcal.fit.modulus.Centerline`)."""
     from .geometry import elastica_sag
     from .modulus import Centerline, SagProblem
     s = spec.replace(geometry={"clamp_mm": float(spec.geometry.length_mm - L)})
@@ -131,7 +134,9 @@ def _view(spec, E, L, ppm, end_weight):
     rod = elastica_sag(s, E, n=n)
     seg = np.linalg.norm(np.diff(rod.centerline_mm, axis=0), axis=1)
     sm = np.concatenate([[0.0], np.cumsum(seg)])
-    meas = Centerline(sm[1:], rod.centerline_mm[1:], np.ones(n - 1))
+    face = dict(clamp_angle_rad=0.0, clamp_angle_weight_mm=float(face_weight_mm)) \
+        if face_weight_mm > 0 else {}
+    meas = Centerline(sm[1:], rod.centerline_mm[1:], np.ones(n - 1), **face)
     prob = SagProblem(meas, s, model="rod", nuisances=("offset",), end_weight=end_weight)
     names, x0, _, _ = prob.layout(SAG_EFFECTS_COMPARED)
     x0[0] = math.log(E)

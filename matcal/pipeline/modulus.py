@@ -167,7 +167,8 @@ def _with_limits(diag, spec, ms, end_weight, systematic):
     try:
         lim = record_sag_limits(spec, float(diag.after.params["E"]), diag,
                                 points_per_view=len(ms[0].s_mm), end_weight=end_weight,
-                                systematic_mm=systematic)
+                                systematic_mm=systematic,
+                                face_weight_mm=float(ms[0].clamp_angle_weight_mm))
     except (MatcalError, np.linalg.LinAlgError, ValueError) as exc:
         log.warning("detection limits not computed: %s", exc)
         return diag
