@@ -20,7 +20,8 @@ side of lab +y, i.e. less sag), the bias over the five fifths of the free
 length, the root error (measured lab origin vs the true clamp edge on the
 mid-line) and the tip error (along the true tangent: > 0 beyond the true tip;
 across: signed normal). ``--videos``: creep/sag videos, every frame measured
-as the pipeline does (first frame's scene reused), the per-frame bias and tip.
+as the pipeline does (first frame's scene reused), each frame's tip error
+against the true tip of that frame (lab mm) and its spread over the frames.
 Writes ``--json`` (rows) when given. Asserts nothing.
 """
 from __future__ import annotations
@@ -151,18 +152,24 @@ def measure_photo(media, spec, truth) -> dict:
 
 
 def measure_video(media, spec, truth, n_frames=8) -> list:
-    """Per-frame errors of a sag video measured as ``pipeline.modulus._measure`` does."""
+    """Per-frame errors of a sag video measured as ``pipeline.modulus._measure`` does:
+    frame 0 against the full true mid-line (:func:`compare`), every frame's tip
+    (lab mm, paper scale) against the true tip of that frame."""
     from matcal.pipeline.modulus import _measure
 
     _, meas, _, _ = _measure(str(media), spec, n_frames, {})
-    tips = truth.get("tips_mm") or truth.get("frame_tips_mm")
+    t_true = np.asarray(truth["t_s"], float)
+    tips = np.asarray(truth["tip_mm_per_frame"], float)
     rows = []
     for t, m in meas:
-        r = {"t_s": float(t), "tip_px": [float(v) for v in m.tip_px], "followed_mm": float(m.s_mm[-1])}
-        if float(t) == 0.0:
+        k = int(np.argmin(np.abs(t_true - float(t))))
+        e = np.asarray(m.tip_mm) - tips[k]
+        r = {"t_s": float(t), "tip_err_x_mm": float(e[0]), "tip_err_y_mm": float(e[1]),
+             "followed_mm": float(m.s_mm[-1])}
+        if k == 0:
             r.update(compare(m, truth))
         rows.append(r)
-    return rows if tips is None else rows
+    return rows
 
 
 def _fmt(cid, c, r) -> str:
@@ -196,7 +203,12 @@ def main(argv=None) -> int:
             r = (measure_video if a.videos else measure_photo)(media, spec, truth)
         except MatcalError as exc:
             r = {"error": str(exc).splitlines()[0][:120]}
-        if a.videos:
+        if a.videos and isinstance(r, list):
+            ex, ey = (np.array([f[k] for f in r]) for k in ("tip_err_x_mm", "tip_err_y_mm"))
+            print(f"{case[0]:26s} tip error per frame x {np.round(ex, 3).tolist()} "
+                  f"y {np.round(ey, 3).tolist()} mm; spread (sd) x {ex.std():.4f} "
+                  f"y {ey.std():.4f} mm", flush=True)
+        elif a.videos:
             print(case[0], json.dumps(r))
         else:
             print(_fmt(case[0], c, r), flush=True)
