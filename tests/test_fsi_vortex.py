@@ -158,3 +158,28 @@ def test_bell_run_writes_vortex_series(tmp_path, swim):
     cap = cv2.VideoCapture(str(tmp_path / "vorticity.mp4"))
     assert cap.isOpened() and int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) == len(frames) == 3
     cap.release()
+
+
+def test_run_vortex_writes_beside_the_runs_own_series(tmp_path):
+    """The per-frame measures go to ``name``; the run's per-step vortex.csv stays as it was."""
+    import meshio
+
+    x, t, v = _fields(16)
+    names = []
+    for k in range(2):
+        pts = np.vstack([x, np.zeros((1, x.shape[1]))]).T
+        m = meshio.Mesh(pts, [("triangle", t.T)], point_data={"velocity": np.vstack([v, 0 * v[:1]]).T},
+                        cell_data={"solid": [np.zeros(t.shape[1], np.int32)]})
+        meshio.write(tmp_path / f"f{k}.vtu", m)
+        names.append(f'<DataSet timestep="{0.1 * k}" part="0" file="f{k}.vtu"/>')
+    (tmp_path / "bell.pvd").write_text("<VTKFile><Collection>" + "".join(names) + "</Collection></VTKFile>")
+    (tmp_path / "margin.csv").write_text(f"t_s,margin_r_mm,margin_z_mm\n0,{500 * A},0\n0.1,{500 * A},0\n")
+    own = "t_s\n0.0\n0.05\n0.1\n"
+    (tmp_path / "vortex.csv").write_text(own)
+    rows = vortex.run_vortex(tmp_path, 2 * A, RHO, jet=-1, name="vortex_frames.csv")
+    assert len(rows) == 2 and rows[0]["start_circulation_m2_s"] < 0
+    assert (tmp_path / "vortex.csv").read_text() == own
+    head, *body = (tmp_path / "vortex_frames.csv").read_text().splitlines()
+    assert head.split(",") == list(vortex.VORTEX_COLUMNS) and len(body) == 2
+    with pytest.raises(Exception, match="exist"):
+        vortex.run_vortex(tmp_path, 2 * A, RHO, jet=-1, name="vortex_frames.csv")

@@ -230,9 +230,9 @@ def run_vortex(run_dir, window_m: float, rho: float, jet: int = -1, force: bool 
     from ..errors import InputError
 
     run = Path(run_dir)
-    for name in ("bell.pvd", "margin.csv"):
-        if not (run / name).is_file():
-            raise InputError(f"{run}: no {name} (not the output directory of a bell run)")
+    for need in ("bell.pvd", "margin.csv"):
+        if not (run / need).is_file():
+            raise InputError(f"{run}: no {need} (not the output directory of a bell run)")
     mc = _csv_columns(run / "margin.csv")
 
     def margin(t):
