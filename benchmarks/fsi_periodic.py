@@ -10,9 +10,10 @@ amplitude = (max - min)/2 of every oscillation period in the window
 mean-crossing times, cross-checked by the zero-padded spectrum peak) — next
 to the published values.
 
-    python benchmarks/fsi_periodic.py LOG --case FSI3 [--window 1.5] [--t-end T] [--plot PNG]
+    python benchmarks/fsi_periodic.py LOG --case FSI3 [--window 1.5] [--t-end T] [--periods] [--plot PNG]
 
 ``--t-end`` analyses the window ending at T instead of the end of the log;
+``--periods`` lists the amplitude of every period (a continuation's drift);
 ``--plot`` draws tip displacement, drag and lift over the whole log (both
 force evaluations when logged) with the window and the reference band
 mean +- amplitude.
@@ -79,7 +80,8 @@ def periodic_figures(t: np.ndarray, x: np.ndarray) -> dict:
     freqs = np.fft.rfftfreq(pad, dt)
     k = int(np.argmax(spec[1:]) + 1)
     return dict(mean=float(np.mean(means)), amp=float(np.mean(amps)), amp_spread=float(np.ptp(amps)),
-                f_cross=float(f_cross), f_fft=float(freqs[k]), periods=len(tc) - 1)
+                f_cross=float(f_cross), f_fft=float(freqs[k]), periods=len(tc) - 1,
+                starts=tc[:-1], amps=np.array(amps))
 
 
 def main(argv=None):
@@ -90,6 +92,7 @@ def main(argv=None):
     p.add_argument("--case", default="FSI3", choices=["FSI2", "FSI3"])
     p.add_argument("--window", type=float, default=1.5, help="analyse the last WINDOW seconds")
     p.add_argument("--t-end", type=float, default=None, help="end of the window (default: end of the log)")
+    p.add_argument("--periods", action="store_true", help="also list every period's start and amplitude")
     p.add_argument("--plot", default=None, help="figure of the traces (PNG)")
     p.add_argument("--plot-from", type=float, default=0.0, help="start of the plotted time range, s")
     a = p.parse_args(argv)
@@ -110,6 +113,9 @@ def main(argv=None):
               f"{r['periods']} periods) f {r['f_cross']:.3f} Hz (spectrum {r['f_fft']:.2f}) | reference "
               f"{m0:+.4e} +- {a0:.4e} at {f0} Hz | amplitude {(r['amp'] / a0 - 1) * 100:+.1f} %, "
               f"frequency {(r['f_cross'] / f0 - 1) * 100:+.1f} %")
+        if a.periods:
+            print("    per period (start s: amplitude error %): " + ", ".join(
+                f"{s0:.3f}: {(x / a0 - 1) * 100:+.1f}" for s0, x in zip(r["starts"], r["amps"])))
 
 
 def _plot(d: dict, case: str, window: tuple, path: str) -> None:
