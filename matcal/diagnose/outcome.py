@@ -155,6 +155,13 @@ class Diagnosis:
                              "ratio and frequency with amplitude it predicts is below what the "
                              "measured backbone resolves (not named).")
                 continue
+            if b.get("above_systematic_error") is False and "mimicked_rms" in b:
+                words.append(f"Below the measurement's systematic error: {b['name']} would "
+                             f"explain {b['explained_rms']:.2g} {u} RMS, of which "
+                             f"{b['mimicked_rms']:.2g} {u} has shapes a tracker's error can take; "
+                             f"against its systematic error scale {b['systematic_error']:.2g} {u} "
+                             "that could move the fitted parameters as much: not named.")
+                continue
             if b.get("above_systematic_error") is False:
                 words.append(f"Below the measurement's systematic error: {b['name']} would "
                              f"explain only {b['explained_rms']:.2g} {u} RMS, less than the "
