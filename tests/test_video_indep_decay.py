@@ -59,23 +59,21 @@ CASES = [
         "all frames tracked, x +-0.02 mm, y bias +0.18 mm (white face 0.7 px low plus "
         "the end rim's inset): rms 0.184 mm")),
     pytest.param(2, (1280, 720), "mp4v", "anodised", "white_translucent", marks=_not_yet(
-        "12 px wide strip followed on its lightened band: 97 % tracked, "
-        "x +0.16 +- 0.22 mm, rms 0.29 mm")),
+        "12 px wide strip, first frame on its lightened band, tracked on the grid lines' "
+        "attenuation: all frames tracked, x +0.18 +- 0.17 mm (origin 0.95 px off along "
+        "the face), rms 0.26 mm")),
     pytest.param(4, (1280, 720), "MJPG", "aluminium", "white_translucent", marks=_not_yet(
         "first frame: 'strip tip not found'")),
     pytest.param(3, (1920, 1080), "mp4v", "anodised", "white_translucent", marks=_not_yet(
-        "first frame: root taken at the block's corner, 'only 5.9 mm followed'")),
+        "first frame: 'strip tip not found'")),
     pytest.param(5, (1920, 1080), "MJPG", "printed_white", "white_translucent",
                  marks=_not_yet(
-                     "first frame: the band march drifts off the strip beside a parallel "
-                     "major line, tip taken 26 mm short (46 of 72 mm followed); then lost "
-                     "in 21 of 30 frames")),
+                     "first frame on its rims with the major lines masked (tip within "
+                     "0.3 px): 83 % of frames tracked, x +0.04 +- 0.05 mm, y +0.31 +- "
+                     "0.16 mm (clamp face found 1.7 px low): rms 0.35 mm")),
     pytest.param(6, (1920, 1080), "mp4v", "aluminium", "white_translucent",
-                 marks=_not_yet(
-                     "first frame: the rim march stops at a crossing major line, the rims "
-                     "along a parallel major line below it are faint: tip 8 mm short (65 of "
-                     "73 mm); the frames' end candidates scatter +-1.2 widths along the "
-                     "strip: lost in 21 of 30 frames")),
+                 marks=_not_yet("first frame: 'strip tip not found' (the strip hangs along a "
+                                "major line below a crossing one)")),
 ]
 
 

@@ -86,3 +86,52 @@ def test_tracking_the_bundled_translucent_decay_emits_no_runtime_warning():
     # the free swing stays within a few mm of the hanging line, below the clamp
     assert np.all(np.abs(df.loc[ok, "x_mm"]) < 30)
     assert np.all(df.loc[ok, "y_mm"] < -0.8 * spec.geometry.free_length_mm)
+
+
+class _GridCamera:
+    """Paper mm = px * mm_per_px (no lens): enough for the shifted copies of the paper."""
+
+    def __init__(self, mm_per_px):
+        self.mm_per_px, self.pitch_mm = mm_per_px, 1.0
+
+    def px_to_mm(self, px):
+        return np.asarray(px, float) * self.mm_per_px
+
+    def mm_to_px(self, mm):
+        return np.asarray(mm, float) / self.mm_per_px
+
+
+def _grid_with_strip(strip_bgr, alpha=0.5, x0=200, width=16, pitch=8):
+    """Graph paper (1 px minor lines, 2 px major ones every 10) with a vertical translucent
+    strip over ``x0 .. x0 + width`` px that runs along a major line."""
+    h, w = 300, 480
+    paper = np.array([215.0, 230.0, 236.0])
+    ink = np.array([0.45, 0.75, 0.95])                    # blue ink: transmits blue
+    dark = np.zeros((h, w))
+    dark[:, ::pitch] = 0.5
+    dark[::pitch, :] = 0.5
+    for k in range(0, w, 10 * pitch):
+        dark[:, k:k + 2] = 0.9
+    for k in range(0, h, 10 * pitch):
+        dark[k:k + 2, :] = 0.9
+    img = paper * (1.0 - dark[..., None] * (1.0 - ink))
+    band = (np.arange(w) >= x0) & (np.arange(w) < x0 + width)
+    img[:, band] = (1 - alpha) * img[:, band] + alpha * np.asarray(strip_bgr, float)
+    noise = np.random.default_rng(3).normal(0.0, 1.0, img.shape)
+    return np.clip(img + noise, 0, 255).astype(np.uint8), band
+
+
+@pytest.mark.parametrize("strip_bgr", [(215, 230, 236), (236, 238, 238)])
+def test_attenuation_shows_a_strip_along_a_grid_line(strip_bgr):
+    """A 50 % translucent strip keeps half the darkness of the lines behind it, whatever
+    its colour against the paper's (the same colour: no lightening at all), also where it
+    hangs along a major line: the attenuation is ~0.5 on it and ~0 on the open paper."""
+    from matcal.video.translucent import attenuation
+    img, band = _grid_with_strip(strip_bgr, x0=156)          # the major line at x = 160
+    A = attenuation(img, _GridCamera(0.125), 16.0)
+    cols = np.arange(img.shape[1])
+    inside = (cols >= 160) & (cols < 168)
+    outside = ((cols > 190) & (cols < 400)) | ((cols > 90) & (cols < 130))
+    rows = slice(40, 260)
+    assert 0.4 < float(np.median(A[rows][:, inside])) < 0.75
+    assert float(np.median(np.abs(A[rows][:, outside]))) < 0.05

@@ -20,7 +20,11 @@ Algorithm (:func:`track_tip`)
    (rim pair of the expected width, within 20 %); where fewer than half the
    stations show them, the lightening image
    (:func:`matcal.video.strip.lightening`, box match of the known width,
-   grid-line mask computed once) is used. Its tip is the end rim
+   grid-line mask computed once) is used -- or, for a strip followed on its
+   band whose first frame shows it better there, the grid lines'
+   attenuation (:func:`matcal.video.translucent.attenuation`: the share of
+   the lines' darkness the strip takes away, strip-free paper computed
+   once). Its tip is the end rim
    (:func:`matcal.video.march.end_rim`: darker inside the band than beside
    it, so a grid line crossing the strip is not taken for it), rejected
    when off the first frame's clamp-to-tip distance by more than half a width.
@@ -43,7 +47,8 @@ from .io import MediaReader, open_media
 from .clamp import fit_line
 from .march import edges_box, edges_rims, end_rim, sample_image
 from .strip import lab_axes, measure_strip, paper_model
-from .translucent import grid_line_mask, lightening, tip_translucent
+from .translucent import (attenuation, attenuation_model, grid_line_mask, lightening,
+                          tip_translucent)
 
 __all__ = ["track_tip", "save_trace", "TipTracker"]
 
@@ -97,6 +102,16 @@ class TipTracker:
         self.paper = np.ascontiguousarray(paper + 1.0)
         # translucent: grid-line pixels (static paper) for the lightening image
         self.lines = None if self.look == "opaque" else grid_line_mask(image, camera, self.w)
+        #: a band-followed strip's per-frame feature: the lightening, or the grid
+        #: lines' attenuation where that shows the first frame's strip better
+        self._amodel = None
+        if m.band:
+            amodel = attenuation_model(image, camera, self.w)
+            feats = [lightening(image, self.w, line_mask=self.lines),
+                     attenuation(image, camera, self.w, model=amodel)]
+            snr = [_band_snr(f, m.centerline_px, self.w) for f in feats]
+            if snr[1] > snr[0]:
+                self._amodel = amodel
         self.origin_mm = camera.px_to_mm(m.origin_px[None])[0]
         self.axes = lab_axes(spec.setup.clamp_side)
         c = m.centerline_px
@@ -283,7 +298,9 @@ class TipTracker:
     def step(self, image):
         """Tip of one frame -> (tip px (2,), quality, station px list)."""
         s = self.state
-        if self.look != "opaque":
+        if self._amodel is not None:
+            self._L = attenuation(image, self.camera, self.w, model=self._amodel)
+        elif self.look != "opaque":
             self._L = lightening(image, self.w, line_mask=self.lines)
         pred = s.tip + s.vel
         r = self._locate(image, pred, s.t)
@@ -328,6 +345,34 @@ class TipTracker:
             return np.full(2, np.nan), 0.0, self._stations_at(image)
         s.vel, s.tip, s.t = tip - s.tip, tip, t
         return tip, q, self._stations_at(image)
+
+
+def _band_snr(F, centre_px, w) -> float:
+    """Contrast of the band in feature image ``F`` along a mid-line (n, 2) px over
+    the feature's scatter beside it: median box-minus-flank score across the
+    mid-line's stations (one width apart) over 1.48 MAD of the score two
+    to three widths beside the strip."""
+    from .root import band_score
+    c = np.asarray(centre_px, float)
+    seg = np.hypot(*np.diff(c, axis=0).T)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    at = np.arange(2.0 * w, s[-1] - 1.0 * w, w)
+    if len(at) < 4:
+        return 0.0
+    P = np.column_stack([np.interp(at, s, c[:, i]) for i in range(2)])
+    T = np.column_stack([np.interp(at + 1.0, s, c[:, i]) for i in range(2)]) - P
+    T /= np.linalg.norm(T, axis=1, keepdims=True)
+    N = np.column_stack([-T[:, 1], T[:, 0]])
+    o = np.arange(-4.25 * w, 4.25 * w + 0.25, 0.5)
+    v = sample_image(F, P[:, None, :] + o[None, :, None] * N[:, None, :])
+    sc = np.array([band_score(r, 0.5, 0.5 * w) for r in np.nan_to_num(v)])
+    on = sc[:, np.argmin(np.abs(o))]
+    off = sc[:, (np.abs(o) >= 2.0 * w) & (np.abs(o) <= 3.0 * w)].ravel()
+    off = off[np.isfinite(off)]
+    if len(off) < 10:
+        return 0.0
+    mad = 1.4826 * np.median(np.abs(off - np.median(off)))
+    return float((np.median(on) - np.median(off)) / max(mad, 1e-6))
 
 
 def _straight(pts, tol_px) -> bool:

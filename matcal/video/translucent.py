@@ -8,6 +8,10 @@ edges outshine the rims), :func:`follow_band` redoes the march on
 grid-line pixels (:func:`grid_line_mask`, from the camera model) left out
 -- each station centred by a box match of the known thickness; the tip is
 :func:`tip_translucent` (band end refined on the end rim).
+:func:`attenuation` is the strip's third contrast: the share of the grid
+lines' darkness it takes away (against the strip-free paper of
+:func:`shifted_median`), what the decay tracker follows a band-followed
+strip on when its first frame shows it better there.
 """
 from __future__ import annotations
 
@@ -17,7 +21,8 @@ from ..errors import MeasurementError
 from .clamp import fit_line
 from .march import march, sample_image
 
-__all__ = ["grid_line_mask", "lightening", "tip_translucent", "follow_band", "BAND_MIN_CON"]
+__all__ = ["grid_line_mask", "shifted_median", "attenuation", "attenuation_model", "lightening", "tip_translucent",
+           "follow_band", "BAND_MIN_CON"]
 
 #: a band station counts when its contrast exceeds this share of the median.
 BAND_MIN_CON = 0.35
@@ -41,21 +46,85 @@ def grid_line_mask(image, camera, strip_px: float, depth: float = 0.03,
         Strip thickness, px (sizes the paper-level window).
     """
     import cv2
-    h, w = image.shape[:2]
-    yy, xx = np.mgrid[0:h, 0:w].astype(np.float64)
-    uv = camera.px_to_mm(np.column_stack([xx.ravel(), yy.ravel()]))
     br = image[..., 0].astype(np.float32) + image[..., 2]
-    stack = []
-    for du in shifts_mm:
-        q = camera.mm_to_px(uv + np.array([du * camera.pitch_mm, 0.0])).astype(np.float32)
-        sh = cv2.remap(br, q[:, 0].reshape(h, w), q[:, 1].reshape(h, w), cv2.INTER_LINEAR,
-                       borderMode=cv2.BORDER_CONSTANT, borderValue=np.nan)
-        stack.append(np.where(np.isfinite(sh), sh, br))     # outside the frame: unshifted
-    B = np.median(np.stack(stack), axis=0)
+    B = shifted_median(br, camera, shifts_mm)
     k = int(3 * strip_px) | 1
     med = cv2.medianBlur(np.clip(B / 2, 0, 255).astype(np.uint8), k).astype(np.float32) * 2
     return B < (1.0 - depth) * med
 
+
+def shifted_median(channel, camera, shifts_mm=(-20.0, -10.0, 10.0, 20.0)) -> np.ndarray:
+    """Median of a (h, w) float32 image shifted by whole major pitches along u
+    (paper mm, through the camera model): the paper with its grid lines but
+    without a narrow hanging strip (outside the frame: the unshifted image)."""
+    import cv2
+    h, w = channel.shape
+    yy, xx = np.mgrid[0:h, 0:w].astype(np.float64)
+    uv = camera.px_to_mm(np.column_stack([xx.ravel(), yy.ravel()]))
+    stack = []
+    for du in shifts_mm:
+        q = camera.mm_to_px(uv + np.array([du * camera.pitch_mm, 0.0])).astype(np.float32)
+        sh = cv2.remap(channel, q[:, 0].reshape(h, w), q[:, 1].reshape(h, w), cv2.INTER_LINEAR,
+                       borderMode=cv2.BORDER_CONSTANT, borderValue=np.nan)
+        stack.append(np.where(np.isfinite(sh), sh, channel))
+    return np.median(np.stack(stack), axis=0)
+
+
+def attenuation(image, camera, strip_px: float, model=None) -> np.ndarray:
+    """How much of the grid lines' darkness a translucent strip takes away, (h, w) float32.
+
+    A translucent strip does not hide the grid lines behind it, it
+    attenuates them: a line seen through a strip of opacity ``a`` keeps
+    ``1 - a`` of its darkness, whatever the strip's and the paper's
+    colours. The strip-free paper (:func:`attenuation_model`) gives each
+    line-core pixel's static darkness; the image's darkness there is
+    ``D = (1 - A) D_static`` (``A`` 0 on open paper, ``a`` under the strip),
+    ``A`` fitted by least squares over a Gaussian window of half a pitch
+    (deep line pixels weigh most). A strip hanging along a grid line shows
+    as clearly as one across them (the minor lines cross it every pitch).
+
+    Parameters
+    ----------
+    image : (h, w, 3) uint8 BGR
+    camera : CameraModel
+    strip_px : float
+        Strip thickness, px.
+    model : tuple, optional
+        :func:`attenuation_model` of an earlier frame of the same view (the
+        paper does not move), reused.
+    """
+    import cv2
+    P, wt, den, sig, floor = model if model is not None else attenuation_model(
+        image, camera, strip_px)
+    d_ob = 1.0 - image.astype(np.float32).sum(axis=2) / P
+    num = cv2.GaussianBlur(wt * d_ob, (0, 0), sig)
+    return np.where(den > floor, 1.0 - num / np.maximum(den, floor), 0.0).astype(np.float32)
+
+
+def attenuation_model(image, camera, strip_px: float, core: float = 0.5,
+                      min_depth: float = 0.04) -> tuple:
+    """The static part of :func:`attenuation`: paper level ``P`` (h, w), line-core
+    weights (h, w), their Gaussian-summed squares (h, w), the window sigma (px)
+    and the denominator floor.
+
+    With the strip-free paper from :func:`shifted_median` (grey, the sum of
+    the three channels) and its local level ``P`` (median over three strip
+    widths), line-core pixels are those whose static darkness exceeds
+    ``core`` of the line's own peak and ``min_depth``; each weighs by its
+    static darkness.
+    """
+    import cv2
+    S = image.astype(np.float32).sum(axis=2)
+    B = shifted_median(S, camera)
+    k = int(3 * strip_px) | 1
+    P = np.maximum(cv2.medianBlur(np.clip(B / 3, 0, 255).astype(np.uint8), k)
+                   .astype(np.float32) * 3, 1.0)
+    d_st = 1.0 - B / P
+    on = (d_st > core * cv2.dilate(d_st, np.ones((3, 3), np.uint8))) & (d_st > min_depth)
+    wt = np.where(on, d_st, 0.0).astype(np.float32)
+    sig = 0.5 * camera.pitch_mm / camera.mm_per_px
+    den = cv2.GaussianBlur(wt * d_st, (0, 0), sig)
+    return P, wt, den, sig, 0.02 * min_depth ** 2
 
 def lightening(image, strip_px: float, green_dn: float = 8.0, sigma_px: float = 1.5,
                grow_px: int = 0, dark: float = 0.03, line_mask=None) -> np.ndarray:
