@@ -7,26 +7,14 @@ injected rotation is beyond -5 deg; slow (three rendered sag photos).
 """
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
-from indep.cases import random_case
-from indep.confusion import case_list, run_case
+from indep.confusion import pick_cases, run_case
 from indep.scoring import verdict
 
 
 def _large_rotations(n=3, seed=7):
-    out = []
-    for case in case_list(30, seed=seed):
-        cid, injected, test, s = case
-        if injected != "clamp_rotation":
-            continue
-        c = random_case(np.random.default_rng(s), injected, test, supported=True)
-        if c.effect.value < -5.0:
-            out.append(case)
-        if len(out) == n:
-            break
-    return out
+    return pick_cases("clamp_rotation", lambda c: c.effect.value < -5.0, n, seed)
 
 
 @pytest.mark.slow

@@ -7,26 +7,15 @@ translucent sag scenes with a tilt of 1-3 deg; slow (two rendered sag photos).
 """
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
-from indep.cases import random_case
-from indep.confusion import case_list, run_case
+from indep.confusion import case_list, pick_cases, run_case
 from indep.scoring import verdict
 
 
 def _soft_tilts(n=2, seed=7):
-    out = []
-    for case in case_list(30, seed=seed):
-        cid, injected, test, s = case
-        if injected != "gravity_tilt":
-            continue
-        c = random_case(np.random.default_rng(s), injected, test, supported=True)
-        if c.look.strip == "white_translucent" and 1.0 <= abs(c.effect.value) <= 3.0:
-            out.append(case)
-        if len(out) == n:
-            break
-    return out
+    return pick_cases("gravity_tilt", lambda c: c.look.strip == "white_translucent"
+                      and 1.0 <= abs(c.effect.value) <= 3.0, n, seed)
 
 
 @pytest.mark.slow

@@ -23,7 +23,7 @@ from .cases import random_case
 from .effects import EFFECTS, OUT_OF_VOCABULARY
 from .scoring import VOCABULARY, format_summary, summarise
 
-__all__ = ["VOCABULARY", "case_list", "run_case", "summarise", "physically_admissible",
+__all__ = ["VOCABULARY", "case_list", "pick_cases", "run_case", "summarise", "physically_admissible",
            "format_summary", "look_alike_pairs"]
 #: decay and sag-video lengths of the benchmark scenes
 DECAY_S, DECAY_FPS, CREEP_S, CREEP_FPS = 5.0, 60.0, 4.0, 15.0
@@ -39,6 +39,21 @@ def case_list(n: int, seed: int = 0, oov: int | None = None) -> list:
     for gi, (name, test, count) in enumerate(groups):
         for k in range(count):
             out.append((f"{name}-{test}-{k:03d}", name, test, 1_000_003 * seed + 7919 * gi + k))
+    return out
+
+
+def pick_cases(injected: str, keep, n: int, seed: int = 7, per_effect: int = 30) -> list:
+    """The first ``n`` cases of ``case_list(per_effect, seed)`` injecting ``injected`` whose
+    drawn case (``random_case`` with the supported looks) satisfies ``keep(case) -> bool``."""
+    out = []
+    for case in case_list(per_effect, seed=seed):
+        cid, inj, test, s = case
+        if inj != injected:
+            continue
+        if keep(random_case(np.random.default_rng(s), inj, test, supported=True)):
+            out.append(case)
+        if len(out) == n:
+            break
     return out
 
 
