@@ -349,10 +349,18 @@ def _inconsistent(problem, current, best, min_floor) -> dict | None:
     root, middle and tip parts, :mod:`matcal.diagnose.checks`). The refit must
     make the modulus agree along the strip (chi^2 p >= CONSISTENCY_P), else it
     is not the explanation. Each part's variance is its own residual's; when
-    the refit's residual lies below the noise floor, at least the floor's.
+    the refit's residual lies below the noise floor, at least the floor's. A
+    white refit of several frames (a video) is not asked: its frames share the
+    tracker's error along the strip, which the parts' chi^2 takes as independent.
     """
     from .checks import CONSISTENCY_P
     if not hasattr(problem, "consistency"):
+        return None
+    views = len(getattr(getattr(problem, "problem", None), "meas", ()) or ())
+    if views > 1 and not _structure(best["trial"], min_floor).structured:
+        # the frames of one video repeat the tracker's error at the same arc length, so
+        # the parts' moduli are not as independent as the check assumes: a white refit
+        # of a video (e.g. creep over its frames) is not questioned
         return None
     # a white refit is asked too; when its residual lies below the noise floor (smoothed
     # below what the measurement resolves), each part's variance is taken at the floor
